@@ -1,0 +1,135 @@
+"""`ForceAdapterConfig`: every knob of the force adapter, with the ForceVLA paper's defaults.
+
+Widths and the guidance horizon default to ``None``, meaning "take it from the host policy";
+`resolve` fills them in and checks that explicit values agree with the host.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+Fusion = Literal["fvlmoe", "state_concat"]
+Injection = Literal["suffix_embeddings", "expert_output"]
+
+FUSIONS: tuple[str, ...] = ("fvlmoe", "state_concat")
+INJECTIONS: tuple[str, ...] = ("suffix_embeddings", "expert_output")
+
+
+@dataclass(frozen=True)
+class HostSpec:
+    """What a host policy tells the adapter about itself."""
+
+    vlm_width: int
+    expert_width: int
+    chunk_size: int
+    state_dim: int
+    max_state_dim: int
+
+
+@dataclass
+class ForceAdapterConfig:
+    """Configuration of the force adapter (ForceVLA's FVLMoE, paper Table 4 defaults)."""
+
+    force_key: str = field(default="observation.force", metadata={"help": "Batch key of the [B, force_dim] wrench."})
+    force_dim: int = field(default=6, metadata={"help": "Size of the force reading (Fx, Fy, Fz, Tx, Ty, Tz)."})
+    fusion: Fusion = field(
+        default="fvlmoe",
+        metadata={"help": "'fvlmoe' (ForceVLA) or 'state_concat' (the paper's 'pi0 w/ F' baseline)."},
+    )
+    injection: Injection = field(
+        default="suffix_embeddings",
+        metadata={
+            "help": "Where guidance is added: 'suffix_embeddings' (the paper) or 'expert_output' "
+            "(the released code: the expert's output hidden states, before the action projection)."
+        },
+    )
+    vlm_width: int | None = field(default=None, metadata={"help": "Width of the VLM output; None: the host's."})
+    expert_width: int | None = field(default=None, metadata={"help": "Action expert width; None: the host's."})
+    horizon: int | None = field(default=None, metadata={"help": "Guidance tokens H; None: the host's chunk size."})
+    num_heads: int = field(default=8, metadata={"help": "Attention heads of the encoder block."})
+    head_dim: int | None = field(default=None, metadata={"help": "Head width; None: vlm_width // num_heads."})
+    mlp_ratio: float = field(default=1.0, metadata={"help": "Encoder MLP hidden width as a multiple of vlm_width."})
+    num_experts: int = field(default=4, metadata={"help": "Experts of the sparse MoE."})
+    top_k: int = field(default=1, metadata={"help": "Experts each token is sent to."})
+    expert_hidden: int | None = field(default=None, metadata={"help": "Expert MLP hidden width; None: vlm_width."})
+    load_balance_coef: float = field(default=0.0, metadata={"help": "Switch load-balancing loss weight (~1e-2)."})
+    router_z_loss_coef: float = field(default=0.0, metadata={"help": "Router z-loss weight (~1e-3)."})
+    router_jitter: float = field(default=0.0, metadata={"help": "Multiplicative router-input noise in training."})
+    zero_init_output: bool = field(
+        default=True, metadata={"help": "Zero-init the output projection: a fresh wrap acts like the base."}
+    )
+
+    def __post_init__(self) -> None:
+        _check_choice("fusion", self.fusion, FUSIONS)
+        _check_choice("injection", self.injection, INJECTIONS)
+        if not isinstance(self.force_key, str) or not self.force_key:
+            raise ValueError(f"force_key must be a non-empty string, got {self.force_key!r}")
+        for name in ("force_dim", "num_heads", "num_experts", "top_k"):
+            _check_positive_int(name, getattr(self, name))
+        for name in ("vlm_width", "expert_width", "horizon", "head_dim", "expert_hidden"):
+            if getattr(self, name) is not None:
+                _check_positive_int(name, getattr(self, name))
+        if self.top_k > self.num_experts:
+            raise ValueError(f"top_k must be <= num_experts ({self.num_experts}), got {self.top_k}")
+        if not self.mlp_ratio > 0:
+            raise ValueError(f"mlp_ratio must be > 0, got {self.mlp_ratio}")
+        for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.router_jitter >= 1:
+            raise ValueError(f"router_jitter must be < 1 (noise is U(1-eps, 1+eps)), got {self.router_jitter}")
+        if self.vlm_width is not None and self.head_dim is None and self.vlm_width % self.num_heads:
+            raise ValueError(
+                f"vlm_width ({self.vlm_width}) must be divisible by num_heads ({self.num_heads}) "
+                "unless head_dim is given"
+            )
+
+    @property
+    def is_resolved(self) -> bool:
+        """True once every width and the horizon are known."""
+        return None not in (self.vlm_width, self.expert_width, self.horizon)
+
+    def resolve(self, host: HostSpec) -> ForceAdapterConfig:
+        """Fill host-dependent fields from `host`; raise if an explicit value disagrees with it."""
+        values = {"vlm_width": host.vlm_width, "expert_width": host.expert_width, "horizon": host.chunk_size}
+        for name, expected in values.items():
+            given = getattr(self, name)
+            if given is not None and given != expected:
+                raise ValueError(f"{name}={given} disagrees with the host policy, which has {name}={expected}")
+        if self.fusion == "state_concat" and host.state_dim + self.force_dim > host.max_state_dim:
+            raise ValueError(
+                f"fusion='state_concat' needs state_dim + force_dim <= max_state_dim, got "
+                f"{host.state_dim} + {self.force_dim} > {host.max_state_dim}"
+            )
+        return dataclasses.replace(self, **values)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ForceAdapterConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown ForceAdapterConfig keys {unknown}; expected a subset of {sorted(known)}")
+        return cls(**data)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> ForceAdapterConfig:
+        return cls.from_dict(json.loads(text))
+
+
+def _check_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+
+
+def _check_positive_int(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise ValueError(f"{name} must be a positive int, got {value!r}")

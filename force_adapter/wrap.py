@@ -1,0 +1,39 @@
+"""`wrap_policy` / `unwrap_policy`: make a host policy force-aware in place, and undo it."""
+
+from __future__ import annotations
+
+from typing import TypeVar
+
+from torch import nn
+
+from .config import ForceAdapterConfig
+from .fvlmoe import FVLMoE
+from .hosts import find_host
+
+P = TypeVar("P", bound=nn.Module)
+
+
+def wrap_policy(policy: P, config: ForceAdapterConfig | None = None) -> P:
+    """Attach a force adapter to ``policy`` (in place) and return it.
+
+    The policy keeps its class API; its host integration decides where the adapter's weights live
+    in the state dict. With the default zero-initialized output projection the wrapped policy
+    acts exactly like the original until it is trained.
+    """
+    config = config or ForceAdapterConfig()
+    host = find_host(policy)
+    if host.is_wrapped(policy):
+        raise ValueError(f"{type(policy).__name__} is already wrapped with a force adapter; unwrap_policy it first")
+    config = config.resolve(host.spec(policy))
+    adapter = FVLMoE(config) if config.fusion == "fvlmoe" else None
+    host.attach(policy, adapter, config)
+    return policy
+
+
+def unwrap_policy(policy: P) -> P:
+    """Remove the force adapter from ``policy`` (in place), restoring the original, and return it."""
+    host = find_host(policy)
+    if not host.is_wrapped(policy):
+        raise ValueError(f"{type(policy).__name__} is not wrapped with a force adapter; nothing to unwrap")
+    host.detach(policy)
+    return policy
