@@ -20,6 +20,11 @@ from torch import nn
 from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
 
 PI0_NUM_HEADS = 8  # hard-coded in LeRobot's joint attention (compute_layer_complete)
+TINY_SIZES = {
+    "vlm_width": 64, "vlm_mlp_dim": 128, "expert_width": 32, "expert_mlp_dim": 64, "depth": 2, "head_dim": 8,
+    "vision_width": 32, "vision_depth": 2, "vision_mlp_dim": 64, "vision_heads": 2, "vocab_size": 1024,
+    "image_resolution": (56, 56),
+}  # fmt: skip
 
 
 @PreTrainedConfig.register_subclass("pi0_sized")
@@ -59,6 +64,11 @@ class SizedPI0Config(PI0Config):
                 f"image_resolution {tuple(self.image_resolution)} must be a multiple of vision_patch_size "
                 f"({self.vision_patch_size})"
             )
+
+    @classmethod
+    def tiny(cls, **overrides) -> SizedPI0Config:
+        """A 2-layer pi0 (VLM width 64, expert 32, SigLIP 32, 56 px, vocabulary 1024) for tests and demos."""
+        return cls(**{**TINY_SIZES, **overrides})
 
     @property
     def image_tokens_per_camera(self) -> int:

@@ -1,0 +1,34 @@
+# Two commands on a fresh machine: `make demo` and `make test`. Each creates .venv with a
+# Python 3.12 interpreter it finds itself (override: PYTHON=/path/to/python3.12) and installs the
+# project, its LeRobot integration and the test tools editable; the second run reuses them.
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export OMP_NUM_THREADS ?= 1
+export PYTHONUNBUFFERED := 1
+
+.PHONY: install test demo bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml integrations/lerobot_pi0/pyproject.toml scripts/find_python.sh
+	@if ! $(BIN)/python -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' 2>/dev/null; then \
+		rm -rf $(VENV) && python=$$(scripts/find_python.sh) && echo "creating $(VENV) with $$python" && \
+		$$python -m venv $(VENV); \
+	fi
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_pi0
+	@touch $@
+
+test: $(STAMP)
+	$(BIN)/python -m pytest; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "pytest collected no tests"; exit 0; fi; exit $$rc
+
+demo: $(STAMP)
+	$(BIN)/python examples/train_force_synthetic.py
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/cost.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,182 @@
+"""wrap_policy on LeRobot's pi0: equivalence, gradients, inference, injection points, checkpointing."""
+
+import pytest
+import torch
+from conftest import seeded
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+
+from force_adapter import ForceAdapterConfig, unwrap_policy, wrap_policy
+
+NONZERO = ForceAdapterConfig(zero_init_output=False)
+
+
+def adapter(policy):
+    return policy.model.force_adapter
+
+
+@pytest.mark.parametrize("injection", ["suffix_embeddings", "expert_output"])
+def test_freshly_wrapped_policy_equals_the_base_policy(make_policy, make_batch, injection):
+    base, wrapped = make_policy(), wrap_policy(make_policy(), ForceAdapterConfig(injection=injection))
+    batch = make_batch(cameras=("observation.images.front",))  # the wrist camera is missing: masked
+    for policy in (base, wrapped):
+        policy.eval()
+    base_loss, _ = seeded(lambda: base.forward(batch))
+    wrapped_loss, _ = seeded(lambda: wrapped.forward(batch))
+    assert wrapped_loss.item() == base_loss.item()
+    base_actions = seeded(lambda: base.predict_action_chunk(batch))
+    wrapped_actions = seeded(lambda: wrapped.predict_action_chunk(batch))
+    assert torch.equal(wrapped_actions, base_actions)
+
+
+def test_split_pass_gradients_equal_the_joint_pass(make_policy, make_batch):
+    """With the adapter contributing zero, the split pass is pi0's joint pass, gradients included."""
+    base, wrapped = make_policy(), wrap_policy(make_policy())
+    batch = make_batch()
+    for policy in (base, wrapped):
+        seeded(lambda p=policy: p.forward(batch))[0].backward()
+    base_grads = dict(base.named_parameters())
+    compared = 0
+    for name, param in wrapped.named_parameters():
+        if name.startswith("model.force_adapter."):
+            continue
+        if base_grads[name].grad is None:  # the VLM's last layer output: unused by pi0, zero-weighted here
+            assert param.grad is None or param.grad.abs().max().item() == 0.0, name
+            continue
+        torch.testing.assert_close(param.grad, base_grads[name].grad, rtol=1e-4, atol=1e-7, msg=name)
+        compared += 1
+    assert compared > 50
+
+
+def test_gradients_reach_the_adapter_and_the_vlm_through_the_cache(make_policy, make_batch):
+    policy = wrap_policy(make_policy())  # zero output projection: the VLM is reached only via keys/values
+    seeded(lambda: policy.forward(make_batch()))[0].backward()
+    assert adapter(policy).out_proj.weight.grad.abs().sum() > 0
+    vlm = policy.model.paligemma_with_expert.paligemma.model.language_model
+    assert vlm.layers[-1].self_attn.k_proj.weight.grad.abs().sum() > 0
+    assert vlm.layers[-1].self_attn.v_proj.weight.grad.abs().sum() > 0
+
+    policy = wrap_policy(make_policy(), NONZERO)
+    seeded(lambda: policy.forward(make_batch()))[0].backward()
+    for name, param in adapter(policy).named_parameters():
+        if ".experts." in name:
+            continue  # an expert gets gradient only if a token was routed to it; checked below
+        assert param.grad is not None and param.grad.abs().sum() > 0, name
+    used = policy.model.last_adapter_output.router.tokens_per_expert.nonzero().flatten().tolist()
+    assert used
+    for i in used:
+        assert adapter(policy).moe.experts[i].fc1.weight.grad.abs().sum() > 0
+    assert policy.model.paligemma_with_expert.paligemma.model.language_model.norm.weight.grad.abs().sum() > 0
+
+
+def test_fvlmoe_runs_once_per_action_chunk(make_policy, make_batch):
+    policy = wrap_policy(make_policy(num_inference_steps=10), NONZERO)
+    calls = []
+    adapter(policy).register_forward_hook(lambda *args: calls.append(1))
+    expert_calls = []
+    policy.model.paligemma_with_expert.gemma_expert.model.layers[0].register_forward_hook(
+        lambda *args: expert_calls.append(1)
+    )
+    policy.predict_action_chunk(make_batch())
+    assert len(calls) == 1 and len(expert_calls) == 10
+    policy.reset()
+    for _ in range(2 * policy.config.n_action_steps):
+        policy.select_action(make_batch(batch_size=1))
+    assert len(calls) == 3
+
+
+def _capture_input(module, store):
+    return module.register_forward_hook(lambda m, inputs, output: store.append(inputs[0].detach().clone()))
+
+
+def test_suffix_embeddings_injection_adds_guidance_to_the_action_tokens(make_policy, make_batch):
+    base = make_policy()
+    wrapped = wrap_policy(make_policy(), NONZERO)
+    batch = make_batch()
+    seen_base, seen_wrapped = [], []
+    _capture_input(base.model.paligemma_with_expert.gemma_expert.model.layers[0].input_layernorm, seen_base)
+    _capture_input(wrapped.model.paligemma_with_expert.gemma_expert.model.layers[0].input_layernorm, seen_wrapped)
+    seeded(lambda: base.forward(batch))
+    seeded(lambda: wrapped.forward(batch))
+    guidance = wrapped.model.last_adapter_output.guidance
+    delta = seen_wrapped[0] - seen_base[0]  # [b, 1 + H, D]
+    assert delta[:, 0].abs().max().item() == 0.0  # the state token is untouched
+    torch.testing.assert_close(delta[:, 1:], guidance, rtol=1e-5, atol=1e-6)
+
+
+def test_expert_output_injection_adds_guidance_before_the_action_projection(make_policy, make_batch):
+    base = make_policy()
+    wrapped = wrap_policy(make_policy(), ForceAdapterConfig(injection="expert_output", zero_init_output=False))
+    batch = make_batch()
+    seen_base, seen_wrapped = [], []
+    _capture_input(base.model.action_out_proj, seen_base)
+    _capture_input(wrapped.model.action_out_proj, seen_wrapped)
+    seeded(lambda: base.forward(batch))
+    seeded(lambda: wrapped.forward(batch))
+    guidance = wrapped.model.last_adapter_output.guidance
+    torch.testing.assert_close(seen_wrapped[0] - seen_base[0], guidance, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("injection", ["suffix_embeddings", "expert_output"])
+def test_gradient_checkpointing_gives_the_same_loss_and_gradients(make_policy, make_batch, injection):
+    config = ForceAdapterConfig(injection=injection, zero_init_output=False)
+    plain = wrap_policy(make_policy(), config)
+    checkpointed = wrap_policy(make_policy(gradient_checkpointing=True), config)
+    assert checkpointed.model.gradient_checkpointing_enabled
+    batch = make_batch()
+    losses = []
+    for policy in (plain, checkpointed):
+        policy.train()
+        loss, _ = seeded(lambda p=policy: p.forward(batch))
+        loss.backward()
+        losses.append(loss.item())
+    assert losses[0] == pytest.approx(losses[1], rel=1e-6)
+    grads = dict(plain.named_parameters())
+    for name, param in checkpointed.named_parameters():
+        if param.grad is not None:
+            torch.testing.assert_close(param.grad, grads[name].grad, rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_auxiliary_losses_are_added_to_the_loss_and_reported(make_policy, make_batch):
+    config = ForceAdapterConfig(load_balance_coef=0.01, router_z_loss_coef=0.001, zero_init_output=False)
+    policy = wrap_policy(make_policy(), config)
+    loss, info = seeded(lambda: policy.forward(make_batch()))
+    out = policy.model.last_adapter_output
+    assert out.load_balance_loss.item() > 0 and out.router_z_loss.item() > 0
+    assert loss.item() == pytest.approx(info["action_loss"] + out.aux_loss.item(), rel=1e-6)
+    assert info["loss"] == pytest.approx(loss.item())
+    assert info["force_adapter/load_balance_loss"] == pytest.approx(out.load_balance_loss.item())
+    assert info["force_adapter/router_z_loss"] == pytest.approx(out.router_z_loss.item())
+    per_sample, _ = seeded(lambda: policy.forward(make_batch(), reduction="none"))
+    assert per_sample.shape == (3,)
+
+
+def test_state_concat_appends_the_force_to_the_state(make_policy, make_batch):
+    policy = wrap_policy(make_policy(), ForceAdapterConfig(fusion="state_concat"))
+    assert not hasattr(policy.model, "force_adapter")
+    batch = make_batch()
+    seen = []
+    _capture_input(policy.model.state_proj, seen)
+    seeded(lambda: policy.forward(batch))
+    expected = torch.cat([batch["observation.state"], batch["observation.force"]], -1)
+    torch.testing.assert_close(seen[0][:, :11], expected)
+    assert seen[0][:, 11:].abs().max().item() == 0.0
+    a = seeded(lambda: policy.predict_action_chunk(batch))
+    b = seeded(lambda: policy.predict_action_chunk(dict(batch, **{"observation.force": -batch["observation.force"]})))
+    assert (a - b).abs().max() > 1e-4
+
+
+def test_unwrap_restores_the_original_policy(make_policy, make_batch):
+    policy = make_policy()
+    keys = set(policy.state_dict())
+    batch = make_batch()
+    before = seeded(lambda: policy.predict_action_chunk(batch))
+    wrap_policy(policy, NONZERO)
+    assert isinstance(policy, SizedPI0Policy) and type(policy) is not SizedPI0Policy
+    assert {k for k in policy.state_dict() if k not in keys} == {
+        k for k in policy.state_dict() if k.startswith("model.force_adapter.")
+    }
+    assert not torch.equal(seeded(lambda: policy.predict_action_chunk(batch)), before)
+    unwrap_policy(policy)
+    assert type(policy) is SizedPI0Policy and type(policy.model).__name__ == "SizedPI0Pytorch"
+    assert set(policy.state_dict()) == keys
+    assert torch.equal(seeded(lambda: policy.predict_action_chunk(batch)), before)
