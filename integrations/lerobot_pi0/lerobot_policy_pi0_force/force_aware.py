@@ -61,8 +61,8 @@ class ForceAwarePI0Model(PI0Pytorch):
             )
         return self._force
 
-    def _guidance(self, prefix_out: Tensor, prefix_pad_masks: Tensor) -> Tensor:
-        out = self.force_adapter(prefix_out, prefix_pad_masks, self._take_force())
+    def _guidance(self, prefix_out: Tensor, prefix_pad_masks: Tensor, force: Tensor) -> Tensor:
+        out = self.force_adapter(prefix_out, prefix_pad_masks, force)
         self.last_adapter_output = out
         return out.guidance
 
@@ -89,12 +89,13 @@ class ForceAwarePI0Model(PI0Pytorch):
 
     def forward(self, images, img_masks, lang_tokens, lang_masks, state, actions, noise, time) -> Tensor:
         """Training loss per element [b, H, A], as `PI0Pytorch.forward`, through the split pass."""
+        force = self._take_force()
         time_expanded = time[:, None, None]
         x_t = time_expanded * noise + (1 - time_expanded) * actions
         u_t = noise - actions
         embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks)
         prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
-        guidance = self._guidance(prefix_out, pad_masks)
+        guidance = self._guidance(prefix_out, pad_masks, force)
         v_t = self._velocity(state, x_t, time, pad_masks, keys_values, guidance)
         return F.mse_loss(u_t, v_t, reduction="none")
 
@@ -103,13 +104,14 @@ class ForceAwarePI0Model(PI0Pytorch):
         self, images, img_masks, lang_tokens, lang_masks, state, noise=None, num_steps=None, **kwargs
     ) -> Tensor:
         """Denoise an action chunk as `PI0Pytorch.sample_actions`; FVLMoE runs once per chunk."""
+        force = self._take_force()
         num_steps = num_steps or self.config.num_inference_steps
         if noise is None:
             shape = (state.shape[0], self.config.chunk_size, self.config.max_action_dim)
             noise = self.sample_noise(shape, state.device)
         embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks)
         prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
-        guidance = self._guidance(prefix_out, pad_masks)
+        guidance = self._guidance(prefix_out, pad_masks, force)
         return euler_integrate(
             lambda x_t, time: self._velocity(state, x_t, time, pad_masks, keys_values, guidance),
             noise,

@@ -1,0 +1,64 @@
+"""save_pretrained / from_pretrained of wrapped pi0 policies."""
+
+import json
+
+import pytest
+import torch
+from conftest import seeded
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+from safetensors.torch import load_file, save_file
+
+from force_adapter import ForceAdapterConfig, wrap_policy
+
+
+@pytest.mark.parametrize("fusion", ["fvlmoe", "state_concat"])
+def test_round_trip_gives_identical_outputs(make_policy, make_batch, tmp_path, fusion):
+    config = ForceAdapterConfig(fusion=fusion, injection="expert_output", zero_init_output=False, num_experts=3)
+    policy = wrap_policy(make_policy(), config)
+    policy.save_pretrained(tmp_path)
+    saved = json.loads((tmp_path / "force_adapter.json").read_text())
+    assert saved["fusion"] == fusion and saved["num_experts"] == 3 and saved["vlm_width"] == 64
+
+    loaded = type(policy).from_pretrained(tmp_path)
+    assert type(loaded) is type(policy)
+    assert loaded.force_adapter_config == policy.force_adapter_config
+    batch = make_batch()
+    policy.eval()
+    assert torch.equal(seeded(lambda: loaded.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch)))
+    assert seeded(lambda: loaded.forward(batch))[0].item() == seeded(lambda: policy.forward(batch))[0].item()
+
+
+def test_adapter_weights_are_saved_under_a_stable_prefix(make_policy, tmp_path):
+    policy = wrap_policy(make_policy())
+    policy.save_pretrained(tmp_path)
+    keys = load_file(tmp_path / "model.safetensors").keys()
+    adapter_keys = {k for k in keys if "force" in k}
+    assert adapter_keys and all(k.startswith("model.force_adapter.") for k in adapter_keys)
+    assert "model.force_adapter.out_proj.weight" in adapter_keys
+
+
+def test_loading_a_checkpoint_with_missing_or_unexpected_keys_fails(make_policy, tmp_path):
+    policy = wrap_policy(make_policy())
+    policy.save_pretrained(tmp_path)
+    weights = load_file(tmp_path / "model.safetensors")
+    del weights["model.force_adapter.out_proj.weight"]
+    weights["model.extra.weight"] = torch.zeros(1)
+    save_file(weights, tmp_path / "model.safetensors")
+    with pytest.raises(RuntimeError) as error:
+        type(policy).from_pretrained(tmp_path)
+    assert "model.extra.weight" in str(error.value)
+    assert "model.force_adapter.out_proj.weight" in str(error.value)
+
+
+def test_loading_a_plain_pi0_checkpoint_as_force_aware_fails(make_policy, tmp_path):
+    make_policy().save_pretrained(tmp_path)
+    wrapped_class = type(wrap_policy(make_policy()))
+    with pytest.raises(FileNotFoundError, match="has no force_adapter.json; is it a force-aware policy checkpoint"):
+        wrapped_class.from_pretrained(tmp_path)
+
+
+def test_force_aware_classes_are_not_constructed_directly(make_policy):
+    wrapped_class = type(wrap_policy(make_policy()))
+    with pytest.raises(TypeError, match="made by force_adapter.wrap_policy"):
+        wrapped_class(make_policy().config)
+    assert issubclass(wrapped_class, SizedPI0Policy)
