@@ -58,6 +58,14 @@ class ForceAdapterConfig:
     load_balance_coef: float = field(default=0.0, metadata={"help": "Switch load-balancing loss weight (~1e-2)."})
     router_z_loss_coef: float = field(default=0.0, metadata={"help": "Router z-loss weight (~1e-3)."})
     router_jitter: float = field(default=0.0, metadata={"help": "Multiplicative router-input noise in training."})
+    vlm_gradient: bool = field(
+        default=True,
+        metadata={
+            "help": "Let the adapter's gradient reach the VLM through its output tokens (as ForceVLA trains). "
+            "False detaches them: the VLM still trains through the action expert's attention, and a training "
+            "step skips the backward of the VLM's last layer, which pi0 alone never needs."
+        },
+    )
     zero_init_output: bool = field(
         default=True, metadata={"help": "Zero-init the output projection: a fresh wrap acts like the base."}
     )

@@ -62,6 +62,8 @@ class ForceAwarePI0Model(PI0Pytorch):
         return self._force
 
     def _guidance(self, prefix_out: Tensor, prefix_pad_masks: Tensor, force: Tensor) -> Tensor:
+        if not self.force_adapter_config.vlm_gradient:
+            prefix_out = prefix_out.detach()
         out = self.force_adapter(prefix_out, prefix_pad_masks, force)
         self.last_adapter_output = out
         return out.guidance

@@ -180,3 +180,14 @@ def test_unwrap_restores_the_original_policy(make_policy, make_batch):
     assert type(policy) is SizedPI0Policy and type(policy.model).__name__ == "SizedPI0Pytorch"
     assert set(policy.state_dict()) == keys
     assert torch.equal(seeded(lambda: policy.predict_action_chunk(batch)), before)
+
+
+@pytest.mark.parametrize("vlm_gradient", [True, False])
+def test_vlm_gradient_controls_the_path_through_the_vlm_output(make_policy, make_batch, vlm_gradient):
+    policy = wrap_policy(make_policy(), ForceAdapterConfig(zero_init_output=False, vlm_gradient=vlm_gradient))
+    seeded(lambda: policy.forward(make_batch()))[0].backward()
+    vlm = policy.model.paligemma_with_expert.paligemma.model.language_model
+    final_norm_grad = vlm.norm.weight.grad
+    assert (final_norm_grad is not None and final_norm_grad.abs().sum() > 0) == vlm_gradient
+    assert vlm.layers[-1].self_attn.k_proj.weight.grad.abs().sum() > 0  # keys/values: trained either way
+    assert policy.model.force_adapter.attn.k_proj.weight.grad.abs().sum() > 0

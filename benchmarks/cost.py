@@ -1,0 +1,271 @@
+"""What the force adapter costs pi0: parameters, FLOPs, CPU wall-clock and memory, CUDA latency.
+
+Prints one JSON document:
+- ``full_size``: default `PI0Config` (gemma_2b + gemma_300m, 3 cameras at 224 px, 48 prompt tokens,
+  chunk 50, 10 denoising steps), built on the meta device (no memory), FLOPs counted with
+  `torch.utils.flop_counter`. Routing is data-dependent and cannot run on the meta device; top-k
+  routing without dropping sends every token through exactly k experts, so the experts' FLOPs are
+  counted as one expert over tokens * k (see `_moe_counted_by_token_count`).
+- ``medium_size``: the full model's 18 layers and 8 heads at a quarter of its widths, 2 cameras,
+  on the CPU: median wall-clock of one action chunk and one training step, wrapped / base, and
+  the peak resident memory of a process doing both (each variant in its own process).
+- ``cuda_bf16``: on a GPU only, full size in bf16 with random weights: ms per action chunk.
+
+    python benchmarks/cost.py [--repeats 5] [--threads 1] [--skip-medium]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import replace
+
+import torch
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.policies.pi0.configuration_pi0 import PI0Config
+from lerobot.policies.pi0.modeling_pi0 import PI0Policy
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
+from torch.utils.flop_counter import FlopCounterMode
+
+from force_adapter import FVLMoE, ForceAdapterConfig, wrap_policy
+from force_adapter.moe import MoEOutput, SparseMoE
+
+STATE_DIM = ACTION_DIM = 7
+MEDIUM_SIZES = {
+    "vlm_width": 512, "vlm_mlp_dim": 4096, "expert_width": 256, "expert_mlp_dim": 1024, "head_dim": 64,
+    "vision_width": 288, "vision_mlp_dim": 1076, "vision_heads": 16,
+}  # fmt: skip
+
+
+def features(cameras: int, image: int) -> dict:
+    feats = {f"observation.images.cam{i}": PolicyFeature(FeatureType.VISUAL, (3, image, image)) for i in range(cameras)}
+    return {
+        "input_features": feats | {"observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,))},
+        "output_features": {"action": PolicyFeature(FeatureType.ACTION, (ACTION_DIM,))},
+    }
+
+
+def make_batch(config: PI0Config, batch_size: int = 1) -> dict:
+    image = config.image_resolution[0]
+    batch = {k: torch.rand(batch_size, 3, image, image) for k in config.image_features}
+    length = config.tokenizer_max_length
+    return batch | {
+        "observation.state": torch.randn(batch_size, STATE_DIM),
+        "observation.force": torch.randn(batch_size, 6),
+        "observation.language.tokens": torch.randint(0, 1000, (batch_size, length)),
+        "observation.language.attention_mask": torch.ones(batch_size, length, dtype=torch.bool),
+        "action": torch.randn(batch_size, config.chunk_size, ACTION_DIM),
+    }
+
+
+def count_params(module: torch.nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())
+
+
+@contextlib.contextmanager
+def _moe_counted_by_token_count() -> Iterator[None]:
+    """Stand-in for `SparseMoE.forward` with the same matmul FLOPs: the router, then one expert over t*k tokens."""
+
+    def forward(self: SparseMoE, x: torch.Tensor, valid: torch.Tensor | None = None) -> MoEOutput:
+        self.router(x)
+        y = self.experts[0](x.repeat_interleave(self.top_k, dim=0)).view(x.shape[0], self.top_k, -1).sum(1)
+        zero = x.new_zeros(())
+        return MoEOutput(y, zero, zero, None)
+
+    original = SparseMoE.forward
+    SparseMoE.forward = forward
+    try:
+        yield
+    finally:
+        SparseMoE.forward = original
+
+
+def flops(fn: Callable[[], object]) -> int:
+    with _moe_counted_by_token_count(), FlopCounterMode(display=False) as counter:
+        fn()
+    return counter.get_total_flops()
+
+
+def model_inputs(policy: PI0Policy, batch: dict) -> tuple:
+    images, img_masks = policy._preprocess_images(batch)  # noqa: SLF001
+    tokens, masks = batch["observation.language.tokens"], batch["observation.language.attention_mask"]
+    return images, img_masks, tokens, masks, policy.prepare_state(batch)
+
+
+def chunk_and_train_flops(policy: PI0Policy, batch: dict) -> tuple[int, int]:
+    """FLOPs of one action chunk and of one training step (forward + backward), at the model level."""
+    images, img_masks, tokens, masks, state = model_inputs(policy, batch)
+    actions = policy.prepare_action(batch)
+    force_input = getattr(policy.model, "force_input", None)
+    context = force_input(batch["observation.force"]) if force_input else contextlib.nullcontext()
+    noise = torch.randn(actions.shape)
+    time_ = torch.full((actions.shape[0],), 0.5)
+    with context:
+        chunk = flops(lambda: policy.model.sample_actions(images, img_masks, tokens, masks, state))
+        train = flops(
+            lambda: policy.model.forward(images, img_masks, tokens, masks, state, actions, noise, time_).mean().backward()
+        )
+    return chunk, train
+
+
+def full_size() -> dict:
+    config = PI0Config(device="cpu", **features(cameras=3, image=224))
+    config.device = "meta"  # LeRobot's validation knows no meta device; the policy is only counted
+    with torch.device("meta"):
+        base = PI0Policy(config)
+        batch = make_batch(config)
+        base_chunk, base_train = chunk_and_train_flops(base, batch)
+        wrapped = wrap_policy(base, ForceAdapterConfig())
+        chunk, train = chunk_and_train_flops(wrapped, batch)
+        adapter = wrapped.model.force_adapter
+        wrapped.model.force_adapter_config = replace(wrapped.force_adapter_config, vlm_gradient=False)
+        _, train_detached = chunk_and_train_flops(wrapped, batch)
+        prefix_tokens = 3 * 256 + config.tokenizer_max_length
+        vl, valid, force = torch.randn(1, prefix_tokens, 2048), torch.ones(1, prefix_tokens, dtype=torch.bool), torch.randn(1, 6)
+        once = flops(lambda: adapter(vl, valid, force))
+        adapter_train = flops(lambda: adapter(vl, valid, force).guidance.sum().backward())
+        # The released code: the block over every token (horizon = all of them), at every denoising step.
+        release_config = replace(wrapped.force_adapter_config, horizon=prefix_tokens + 1)
+        release_once = flops(lambda: FVLMoE(release_config)(vl, valid, force))
+    steps = config.num_inference_steps
+    return {
+        "config": "PI0Config() defaults: gemma_2b + gemma_300m, 3 cameras x 224 px, 48 prompt tokens, chunk 50, "
+        f"{steps} denoising steps, batch 1, meta device",
+        "base_params": count_params(base.model) - count_params(adapter),
+        "adapter_params": count_params(adapter),
+        "adapter_params_fraction": count_params(adapter) / (count_params(base.model) - count_params(adapter)),
+        "base_flops_per_chunk": base_chunk,
+        "wrapped_flops_per_chunk": chunk,
+        "adapter_flops_per_chunk_fraction": (chunk - base_chunk) / base_chunk,
+        "base_flops_per_train_step": base_train,
+        "wrapped_flops_per_train_step": train,
+        "adapter_flops_per_train_step_fraction": (train - base_train) / base_train,
+        "adapter_flops_per_train_step_fraction_note": "wrapped - base with vlm_gradient=True (default): includes "
+        "the backward of the VLM's last layer over the prefix, which pi0 skips because it discards that output",
+        "adapter_flops_per_train_step_fraction_vlm_gradient_off": (train_detached - base_train) / base_train,
+        "adapter_module_flops_per_train_step_fraction": adapter_train / base_train,
+        "adapter_flops_once": once,
+        "release_habit_flops_per_chunk": steps * release_once,
+        "release_habit_flops_per_chunk_fraction": steps * release_once / base_chunk,
+        "release_habit_note": f"FVLMoE over all {prefix_tokens + 1} tokens, recomputed at each of {steps} steps",
+    }
+
+
+def median_seconds(fn: Callable[[], object], repeats: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def medium_worker(variant: str, repeats: int) -> dict:
+    """One variant ('base' or 'wrapped') of the medium model, timed in this process."""
+    torch.manual_seed(0)
+    config = SizedPI0Config(device="cpu", **MEDIUM_SIZES, **features(cameras=2, image=224))
+    policy = SizedPI0Policy(config)
+    if variant == "wrapped":
+        wrap_policy(policy, ForceAdapterConfig(zero_init_output=False))
+    batch = make_batch(config)
+
+    def train_step() -> None:
+        policy.train()
+        loss, _ = policy.forward(batch)
+        loss.backward()
+        policy.zero_grad(set_to_none=True)
+
+    def chunk() -> None:
+        policy.eval()
+        policy.predict_action_chunk(batch)
+
+    return {
+        "params": count_params(policy),
+        "chunk_s": median_seconds(chunk, repeats),
+        "train_step_s": median_seconds(train_step, repeats),
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
+
+
+def medium_size(repeats: int, threads: int) -> dict:
+    results = {}
+    for variant in ("base", "wrapped"):
+        command = [sys.executable, __file__, "--medium-worker", variant, "--repeats", str(repeats), "--threads", str(threads)]
+        results[variant] = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+    base, wrapped = results["base"], results["wrapped"]
+    return {
+        "config": "18 layers, 8 heads, quarter widths (VLM 512, expert 256, SigLIP 288 x 27 layers), "
+        f"2 cameras x 224 px, 48 prompt tokens, chunk 50, 10 steps, batch 1, fp32, {threads} thread(s), "
+        f"median of {repeats} after 1 warm-up, each variant in its own process",
+        "base": base,
+        "wrapped": wrapped,
+        "chunk_wrapped_over_base": wrapped["chunk_s"] / base["chunk_s"],
+        "train_step_wrapped_over_base": wrapped["train_step_s"] / base["train_step_s"],
+    }
+
+
+def cuda_bf16(repeats: int) -> dict:
+    config = PI0Config(device="cuda", dtype="bfloat16", **features(cameras=3, image=224))
+    with torch.device("cuda"):
+        policy = PI0Policy(config)
+    batch = {k: v.cuda() for k, v in make_batch(config).items()}
+
+    def timed_chunk() -> float:
+        torch.cuda.synchronize()
+        start = time.perf_counter()
+        policy.predict_action_chunk(batch)
+        torch.cuda.synchronize()
+        return (time.perf_counter() - start) * 1e3
+
+    def median_ms() -> float:
+        for _ in range(3):
+            timed_chunk()
+        return statistics.median(timed_chunk() for _ in range(repeats))
+
+    base_ms = median_ms()
+    wrap_policy(policy, ForceAdapterConfig(zero_init_output=False))
+    wrapped_ms = median_ms()
+    return {
+        "device": torch.cuda.get_device_name(),
+        "config": f"PI0Config() defaults in bf16, random weights, batch 1, median of {repeats} after 3 warm-ups",
+        "base_ms_per_chunk": base_ms,
+        "wrapped_ms_per_chunk": wrapped_ms,
+        "wrapped_over_base": wrapped_ms / base_ms,
+        "peak_memory_gb": torch.cuda.max_memory_allocated() / 2**30,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--skip-medium", action="store_true")
+    parser.add_argument("--medium-worker", choices=["base", "wrapped"], help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    if args.medium_worker:
+        print(json.dumps(medium_worker(args.medium_worker, args.repeats)))
+        return
+    report = {
+        "hardware": {"machine": platform.machine(), "processor": platform.processor(), "torch_threads": args.threads},
+        "torch": torch.__version__,
+        "full_size": full_size(),
+    }
+    if not args.skip_medium:
+        report["medium_size"] = medium_size(args.repeats, args.threads)
+    if torch.cuda.is_available():
+        report["cuda_bf16"] = cuda_bf16(args.repeats * 4)
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
