@@ -7,8 +7,8 @@ Prints one JSON document:
   routing without dropping sends every token through exactly k experts, so the experts' FLOPs are
   counted as one expert over tokens * k (see `_moe_counted_by_token_count`).
 - ``medium_size``: the full model's 18 layers and 8 heads at a quarter of its widths, 2 cameras,
-  on the CPU: median wall-clock of one action chunk and one training step, wrapped / base, and
-  the peak resident memory of a process doing both (each variant in its own process).
+  on the CPU: median wall-clock of one action chunk and one training step, wrapped / base (runs
+  interleaved in one process), and the peak resident memory of a process per variant.
 - ``cuda_bf16``: on a GPU only, full size in bf16 with random weights: ms per action chunk.
 
     python benchmarks/cost.py [--repeats 5] [--threads 1] [--skip-medium]
@@ -126,8 +126,8 @@ def full_size() -> dict:
         wrapped = wrap_policy(base, ForceAdapterConfig())
         chunk, train = chunk_and_train_flops(wrapped, batch)
         adapter = wrapped.model.force_adapter
-        wrapped.model.force_adapter_config = replace(wrapped.force_adapter_config, vlm_gradient=False)
-        _, train_detached = chunk_and_train_flops(wrapped, batch)
+        wrapped.model.force_adapter_config = replace(wrapped.force_adapter_config, vlm_gradient=True)
+        _, train_vlm_gradient = chunk_and_train_flops(wrapped, batch)
         prefix_tokens = 3 * 256 + config.tokenizer_max_length
         vl, valid, force = torch.randn(1, prefix_tokens, 2048), torch.ones(1, prefix_tokens, dtype=torch.bool), torch.randn(1, 6)
         once = flops(lambda: adapter(vl, valid, force))
@@ -148,9 +148,9 @@ def full_size() -> dict:
         "base_flops_per_train_step": base_train,
         "wrapped_flops_per_train_step": train,
         "adapter_flops_per_train_step_fraction": (train - base_train) / base_train,
-        "adapter_flops_per_train_step_fraction_note": "wrapped - base with vlm_gradient=True (default): includes "
-        "the backward of the VLM's last layer over the prefix, which pi0 skips because it discards that output",
-        "adapter_flops_per_train_step_fraction_vlm_gradient_off": (train_detached - base_train) / base_train,
+        "adapter_flops_per_train_step_fraction_vlm_gradient_on": (train_vlm_gradient - base_train) / base_train,
+        "vlm_gradient_note": "vlm_gradient=True adds the backward of the VLM's last layer over the prefix, "
+        "which pi0 skips because it discards that layer's output",
         "adapter_module_flops_per_train_step_fraction": adapter_train / base_train,
         "adapter_flops_once": once,
         "release_habit_flops_per_chunk": steps * release_once,
@@ -159,57 +159,78 @@ def full_size() -> dict:
     }
 
 
-def median_seconds(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
-def medium_worker(variant: str, repeats: int) -> dict:
-    """One variant ('base' or 'wrapped') of the medium model, timed in this process."""
+def medium_policy(variant: str) -> tuple[SizedPI0Policy, dict]:
+    """'base', 'wrapped' (default config) or 'wrapped_vlm_gradient' (vlm_gradient=True)."""
     torch.manual_seed(0)
     config = SizedPI0Config(device="cpu", **MEDIUM_SIZES, **features(cameras=2, image=224))
     policy = SizedPI0Policy(config)
-    if variant == "wrapped":
-        wrap_policy(policy, ForceAdapterConfig(zero_init_output=False))
-    batch = make_batch(config)
+    if variant != "base":
+        wrap_policy(policy, ForceAdapterConfig(zero_init_output=False, vlm_gradient=variant == "wrapped_vlm_gradient"))
+    return policy, make_batch(config)
 
-    def train_step() -> None:
-        policy.train()
-        loss, _ = policy.forward(batch)
-        loss.backward()
-        policy.zero_grad(set_to_none=True)
 
-    def chunk() -> None:
-        policy.eval()
-        policy.predict_action_chunk(batch)
+def chunk(policy: PI0Policy, batch: dict) -> None:
+    policy.eval()
+    policy.predict_action_chunk(batch)
 
-    return {
-        "params": count_params(policy),
-        "chunk_s": median_seconds(chunk, repeats),
-        "train_step_s": median_seconds(train_step, repeats),
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-    }
+
+def train_step(policy: PI0Policy, batch: dict) -> None:
+    policy.train()
+    loss, _ = policy.forward(batch)
+    loss.backward()
+    policy.zero_grad(set_to_none=True)
+
+
+def interleaved_medians(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Median seconds of each function, run in turn (ABAB...) after one warm-up, so drift hits all alike."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for fn in fns.values():
+        fn()
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return {name: statistics.median(t) for name, t in times.items()}
+
+
+def medium_memory_worker(variant: str) -> dict:
+    """Peak resident memory of a process that builds one variant and runs a chunk and a training step."""
+    policy, batch = medium_policy(variant)
+    chunk(policy, batch)
+    train_step(policy, batch)
+    return {"params": count_params(policy), "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
 def medium_size(repeats: int, threads: int) -> dict:
-    results = {}
+    memory = {}
     for variant in ("base", "wrapped"):
-        command = [sys.executable, __file__, "--medium-worker", variant, "--repeats", str(repeats), "--threads", str(threads)]
-        results[variant] = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
-    base, wrapped = results["base"], results["wrapped"]
+        command = [sys.executable, __file__, "--memory-worker", variant, "--threads", str(threads)]
+        memory[variant] = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+    base, batch = medium_policy("base")
+    wrapped, _ = medium_policy("wrapped")
+    wrapped_vlm_gradient, _ = medium_policy("wrapped_vlm_gradient")
+    times = interleaved_medians(
+        {
+            "base_chunk_s": lambda: chunk(base, batch),
+            "wrapped_chunk_s": lambda: chunk(wrapped, batch),
+            "base_train_step_s": lambda: train_step(base, batch),
+            "wrapped_train_step_s": lambda: train_step(wrapped, batch),
+            "wrapped_vlm_gradient_train_step_s": lambda: train_step(wrapped_vlm_gradient, batch),
+        },
+        repeats,
+    )
     return {
         "config": "18 layers, 8 heads, quarter widths (VLM 512, expert 256, SigLIP 288 x 27 layers), "
-        f"2 cameras x 224 px, 48 prompt tokens, chunk 50, 10 steps, batch 1, fp32, {threads} thread(s), "
-        f"median of {repeats} after 1 warm-up, each variant in its own process",
-        "base": base,
-        "wrapped": wrapped,
-        "chunk_wrapped_over_base": wrapped["chunk_s"] / base["chunk_s"],
-        "train_step_wrapped_over_base": wrapped["train_step_s"] / base["train_step_s"],
+        f"2 cameras x 224 px, 48 prompt tokens, chunk 50, 10 steps, batch 1, fp32, {threads} thread(s); "
+        f"times: median of {repeats} interleaved runs after 1 warm-up; memory: peak RSS of a process "
+        "building one variant and running one chunk and one training step",
+        **times,
+        "chunk_wrapped_over_base": times["wrapped_chunk_s"] / times["base_chunk_s"],
+        "train_step_wrapped_over_base": times["wrapped_train_step_s"] / times["base_train_step_s"],
+        "train_step_wrapped_vlm_gradient_over_base": times["wrapped_vlm_gradient_train_step_s"]
+        / times["base_train_step_s"],
+        "memory": memory,
     }
 
 
@@ -249,11 +270,11 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--skip-medium", action="store_true")
-    parser.add_argument("--medium-worker", choices=["base", "wrapped"], help=argparse.SUPPRESS)
+    parser.add_argument("--memory-worker", choices=["base", "wrapped"], help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    if args.medium_worker:
-        print(json.dumps(medium_worker(args.medium_worker, args.repeats)))
+    if args.memory_worker:
+        print(json.dumps(medium_memory_worker(args.memory_worker)))
         return
     report = {
         "hardware": {"machine": platform.machine(), "processor": platform.processor(), "torch_threads": args.threads},

@@ -59,11 +59,12 @@ class ForceAdapterConfig:
     router_z_loss_coef: float = field(default=0.0, metadata={"help": "Router z-loss weight (~1e-3)."})
     router_jitter: float = field(default=0.0, metadata={"help": "Multiplicative router-input noise in training."})
     vlm_gradient: bool = field(
-        default=True,
+        default=False,
         metadata={
-            "help": "Let the adapter's gradient reach the VLM through its output tokens (as ForceVLA trains). "
-            "False detaches them: the VLM still trains through the action expert's attention, and a training "
-            "step skips the backward of the VLM's last layer, which pi0 alone never needs."
+            "help": "Let the adapter's gradient reach the VLM through its output tokens (ForceVLA differentiates "
+            "the whole graph). Off by default: the VLM still trains through the action expert's attention to it, "
+            "as in pi0, and a training step skips the backward of the VLM's last layer over the prefix, which "
+            "pi0 alone never needs (~2.7% of a full-size step)."
         },
     )
     zero_init_output: bool = field(

@@ -58,8 +58,8 @@ class PI0Host:
         model = policy.model
         if isinstance(model, ForceAwarePI0Model):
             delattr(model, ADAPTER_ATTR)
-            del model.force_adapter_config
-            model.__dict__.pop("last_adapter_output", None)
+            for attribute in ("force_adapter_config", "last_adapter_output", "_force"):
+                model.__dict__.pop(attribute, None)
             model.__class__ = model.force_base_class
         del policy.force_adapter_config
         policy.__class__ = policy.force_base_class

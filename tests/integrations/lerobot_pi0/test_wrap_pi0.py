@@ -39,11 +39,11 @@ def test_split_pass_gradients_equal_the_joint_pass(make_policy, make_batch):
     for name, param in wrapped.named_parameters():
         if name.startswith("model.force_adapter."):
             continue
-        if base_grads[name].grad is None:  # the VLM's last layer output: unused by pi0, zero-weighted here
-            assert param.grad is None or param.grad.abs().max().item() == 0.0, name
-            continue
-        torch.testing.assert_close(param.grad, base_grads[name].grad, rtol=1e-4, atol=1e-7, msg=name)
-        compared += 1
+        # No gradient and a zero gradient are the same here: e.g. the VLM's last-layer queries only
+        # shape the prefix output, which pi0 discards (a zero gradient) and the split pass detaches (none).
+        grad, expected = (p.grad if p.grad is not None else torch.zeros_like(p) for p in (param, base_grads[name]))
+        torch.testing.assert_close(grad, expected, rtol=1e-4, atol=1e-7, msg=name)
+        compared += int(expected.abs().sum() > 0)
     assert compared > 50
 
 
@@ -65,7 +65,6 @@ def test_gradients_reach_the_adapter_and_the_vlm_through_the_cache(make_policy, 
     assert used
     for i in used:
         assert adapter(policy).moe.experts[i].fc1.weight.grad.abs().sum() > 0
-    assert policy.model.paligemma_with_expert.paligemma.model.language_model.norm.weight.grad.abs().sum() > 0
 
 
 def test_fvlmoe_runs_once_per_action_chunk(make_policy, make_batch):
@@ -191,3 +190,13 @@ def test_vlm_gradient_controls_the_path_through_the_vlm_output(make_policy, make
     assert (final_norm_grad is not None and final_norm_grad.abs().sum() > 0) == vlm_gradient
     assert vlm.layers[-1].self_attn.k_proj.weight.grad.abs().sum() > 0  # keys/values: trained either way
     assert policy.model.force_adapter.attn.k_proj.weight.grad.abs().sum() > 0
+
+
+def test_wraps_a_pretrained_policy_loaded_with_lerobot(make_policy, make_batch, tmp_path):
+    trained = make_policy(seed=3)
+    trained.save_pretrained(tmp_path)
+    pretrained = SizedPI0Policy.from_pretrained(tmp_path)
+    batch = make_batch()
+    expected = seeded(lambda: trained.eval().predict_action_chunk(batch))
+    wrap_policy(pretrained)
+    assert torch.equal(seeded(lambda: pretrained.predict_action_chunk(batch)), expected)
