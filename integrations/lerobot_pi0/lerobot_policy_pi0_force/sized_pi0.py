@@ -70,10 +70,6 @@ class SizedPI0Config(PI0Config):
         """A 2-layer pi0 (VLM width 64, expert 32, SigLIP 32, 56 px, vocabulary 1024) for tests and demos."""
         return cls(**{**TINY_SIZES, **overrides})
 
-    @property
-    def image_tokens_per_camera(self) -> int:
-        return (self.image_resolution[0] // self.vision_patch_size) ** 2
-
 
 class SizedPaliGemmaWithExpert(PaliGemmaWithExpertModel):
     """`PaliGemmaWithExpertModel` built from `SizedPI0Config` sizes instead of fixed variants."""
