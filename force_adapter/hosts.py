@@ -38,6 +38,12 @@ class PolicyHost(Protocol):
     def detach(self, policy: nn.Module) -> None:
         """Undo `attach` in place."""
 
+    def full_training_modules(self, policy: nn.Module) -> list[str]:
+        """Names of the modules a wrapped ``policy`` must train in full under LoRA (the adapter's)."""
+
+    def default_lora_targets(self, policy: nn.Module) -> str | list[str]:
+        """PEFT ``target_modules`` for LoRA on ``policy`` when the user names none."""
+
 
 _HOSTS: dict[str, PolicyHost] = {}
 _entry_points_loaded = False
@@ -46,7 +52,10 @@ _entry_points_loaded = False
 def register_host(host: PolicyHost) -> None:
     """Register ``host`` under ``host.name`` (a later registration under the same name replaces it)."""
     if not isinstance(host, PolicyHost):
-        raise TypeError(f"{host!r} does not implement PolicyHost (name, supports, spec, is_wrapped, attach, detach)")
+        raise TypeError(
+            f"{host!r} does not implement PolicyHost (name, supports, spec, is_wrapped, attach, detach, "
+            "full_training_modules, default_lora_targets)"
+        )
     _HOSTS[host.name] = host
 
 

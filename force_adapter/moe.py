@@ -86,7 +86,12 @@ class SparseMoE(nn.Module):
         return MoEOutput(output, lb_loss, z_loss, stats)
 
     def _dispatch(self, x: Tensor, gate: Tensor, index: Tensor) -> Tensor:
-        """Send each (token, slot) pair to its expert only, weight by its gate, sum per token."""
+        """Send each (token, slot) pair to its expert only, weight by its gate, sum per token.
+
+        Every expert is called, with an empty batch when no token chose it, so all expert
+        parameters are in the graph and get a (zero) gradient: DistributedDataParallel then needs
+        no ``find_unused_parameters`` however the router splits the tokens across ranks.
+        """
         flat_expert = index.flatten()  # [t*k]
         order = torch.argsort(flat_expert, stable=True)
         token_of_slot = order // self.top_k
@@ -94,11 +99,10 @@ class SparseMoE(nn.Module):
         output = torch.zeros_like(x)
         start = 0
         for expert, count in zip(self.experts, counts, strict=True):
-            if count:
-                slots = order[start : start + count]
-                tokens = token_of_slot[start : start + count]
-                y = expert(x[tokens]) * gate.flatten()[slots, None]
-                output = output.index_add(0, tokens, y)
+            slots = order[start : start + count]
+            tokens = token_of_slot[start : start + count]
+            y = expert(x[tokens]) * gate.flatten()[slots, None]
+            output = output.index_add(0, tokens, y)
             start += count
         return output
 

@@ -8,7 +8,7 @@ from torch import nn
 
 from .config import ForceAdapterConfig
 from .fvlmoe import FVLMoE
-from .hosts import find_host
+from .hosts import PolicyHost, find_host
 
 P = TypeVar("P", bound=nn.Module)
 
@@ -20,10 +20,18 @@ def wrap_policy(policy: P, config: ForceAdapterConfig | None = None) -> P:
     in the state dict. With the default zero-initialized output projection the wrapped policy
     acts exactly like the original until it is trained.
     """
-    config = config or ForceAdapterConfig()
     host = find_host(policy)
     if host.is_wrapped(policy):
         raise ValueError(f"{type(policy).__name__} is already wrapped with a force adapter; unwrap_policy it first")
+    return attach_adapter(host, policy, config or ForceAdapterConfig())
+
+
+def attach_adapter(host: PolicyHost, policy: P, config: ForceAdapterConfig) -> P:
+    """Resolve ``config`` against ``policy``, build the adapter and let ``host`` attach it.
+
+    The step `wrap_policy` takes after its checks; a host's own force-aware policy class calls it
+    from its constructor.
+    """
     config = config.resolve(host.spec(policy))
     adapter = FVLMoE(config) if config.fusion == "fvlmoe" else None
     host.attach(policy, adapter, config)

@@ -78,3 +78,19 @@ def test_router_jitter_acts_only_in_training():
     torch.testing.assert_close(moe(x).output, moe(x).output)
     moe.train()
     assert not torch.equal(moe(x).stats.probs, moe(x).stats.probs)
+
+
+def test_an_expert_without_tokens_gets_a_zero_gradient_not_none():
+    torch.manual_seed(0)
+    moe = SparseMoE(8, 8, 4)
+    with torch.no_grad():
+        moe.router.weight.zero_()
+        moe.router.weight[2] = 1.0  # route (almost) every token to expert 2
+    x = torch.randn(12, 8).abs()
+    out = moe(x)
+    assert out.stats.tokens_per_expert.tolist() == [0, 0, 12, 0]
+    out.output.sum().backward()
+    for i, expert in enumerate(moe.experts):
+        grads = [p.grad for p in expert.parameters()]
+        assert all(g is not None for g in grads), f"expert {i} has parameters outside the graph"
+        assert (sum(g.abs().sum() for g in grads) > 0) == (i == 2)

@@ -1,1 +1,10 @@
-"""LeRobot pi0 integration of force-adapter: the `PI0Host` and a pi0 whose sizes are config fields."""
+"""LeRobot plugin ``pi0_force``: ForceVLA's force adapter on LeRobot's pi0.
+
+LeRobot imports this package by itself (its name starts with ``lerobot_policy_``); importing it
+registers the ``pi0_force`` and ``pi0_sized`` policy types.
+"""
+
+from .configuration_pi0_force import PI0ForceConfig
+from .sized_pi0 import SizedPI0Config
+
+__all__ = ["PI0ForceConfig", "SizedPI0Config"]

@@ -21,16 +21,16 @@ import torch
 import torch.nn.functional as F
 from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
 from force_adapter.force_input import get_force
-from huggingface_hub import hf_hub_download
 from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.common.vla_utils import pad_vector
 from lerobot.policies.pi0.modeling_pi0 import PI0Policy, PI0Pytorch
 from lerobot.utils.constants import OBS_STATE
-from safetensors.torch import load_model
+from safetensors.torch import load_file
 from torch import Tensor
 
+from .pretrained_weights import checkpoint_file, hub_kwargs, load_strict
 from .split_pass import KeyValue, run_prefix, run_suffix
 
 ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
@@ -183,20 +183,9 @@ class ForceAwarePI0Policy(PI0Policy):
         Unlike LeRobot's loader, a missing or unexpected key is an error, never random weights.
         """
         source = str(pretrained_name_or_path)
-        config = config or PreTrainedConfig.from_pretrained(source, **kwargs)
-        adapter_config = ForceAdapterConfig.from_json(_checkpoint_file(source, CONFIG_FILE, **kwargs).read_text())
+        config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
+        adapter_config = ForceAdapterConfig.from_json(checkpoint_file(source, CONFIG_FILE, **kwargs).read_text())
         policy = wrap_policy(cls.force_base_class(config), adapter_config)
-        weights = _checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)
-        load_model(policy, weights, strict=True, device=str(next(policy.parameters()).device))
-        return policy.eval()
-
-
-def _checkpoint_file(source: str, filename: str, **hub_kwargs) -> Path:
-    """``filename`` of a checkpoint given as a local folder or a hub repo id."""
-    if Path(source).is_dir():
-        path = Path(source) / filename
-        if not path.is_file():
-            raise FileNotFoundError(f"{source} has no {filename}; is it a force-aware policy checkpoint?")
-        return path
-    hub_args = {k: v for k, v in hub_kwargs.items() if k in ("revision", "cache_dir", "token", "local_files_only")}
-    return Path(hf_hub_download(source, filename, **hub_args))
+        weights = load_file(str(checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)))
+        load_strict(policy, weights, source)
+        return policy.to(config.device).eval()

@@ -11,11 +11,21 @@ from torch import nn
 
 from .force_aware import ADAPTER_ATTR, ForceAwarePI0Model, ForceAwarePI0Policy
 from .split_pass import use_eager_attention
+from .training_rng import RNG_ATTR
+
+
+# LoRA defaults: both Gemmas' attention projections, and pi0's own state/action/time projections
+# (LeRobot's pi0 LoRA default), minus any module that must train in full.
+_GEMMA_ATTENTION = r".*\.(paligemma\.model\.language_model|gemma_expert\.model)\.layers\.\d+\.self_attn\.[qkvo]_proj"
+_PI0_PROJECTIONS = ("state_proj", "action_in_proj", "action_out_proj", "action_time_mlp_in", "action_time_mlp_out")
 
 
 @cache
 def _force_aware(base: type, mixin: type) -> type:
-    """``ForceAware<base>``: ``mixin`` placed before ``base`` (made once per base class)."""
+    """``ForceAware<base>``: ``mixin`` placed before ``base`` (made once per base class); ``base``
+    itself if it already is force-aware (a class such as `PI0ForcePolicy` that attaches in its constructor)."""
+    if issubclass(base, mixin):
+        return base
     return type(f"ForceAware{base.__name__}", (mixin, base), {"force_base_class": base, "__module__": base.__module__})
 
 
@@ -53,6 +63,20 @@ class PI0Host:
             use_eager_attention(model)
         policy.force_adapter_config = config
         policy.__class__ = _force_aware(type(policy), ForceAwarePI0Policy)
+
+    def full_training_modules(self, policy: PI0Policy) -> list[str]:
+        if policy.force_adapter_config.fusion == "state_concat":
+            names = ["model.state_proj"]  # its new input columns (the force) start at their init
+        else:
+            names = [f"model.{ADAPTER_ATTR}"]
+        if hasattr(policy, RNG_ATTR):  # PI0ForcePolicy: its buffers must be saved for exact resumes
+            names.append(RNG_ATTR)
+        return names
+
+    def default_lora_targets(self, policy: PI0Policy) -> str:
+        full = {name.removeprefix("model.") for name in self.full_training_modules(policy)}
+        projections = "|".join(p for p in _PI0_PROJECTIONS if p not in full)
+        return rf"({_GEMMA_ATTENTION}|model\.({projections}))"
 
     def detach(self, policy: PI0Policy) -> None:
         model = policy.model

@@ -44,7 +44,7 @@ def test_loading_a_checkpoint_with_missing_or_unexpected_keys_fails(make_policy,
     del weights["model.force_adapter.out_proj.weight"]
     weights["model.extra.weight"] = torch.zeros(1)
     save_file(weights, tmp_path / "model.safetensors")
-    with pytest.raises(RuntimeError) as error:
+    with pytest.raises(KeyError) as error:
         type(policy).from_pretrained(tmp_path)
     assert "model.extra.weight" in str(error.value)
     assert "model.force_adapter.out_proj.weight" in str(error.value)
@@ -53,7 +53,7 @@ def test_loading_a_checkpoint_with_missing_or_unexpected_keys_fails(make_policy,
 def test_loading_a_plain_pi0_checkpoint_as_force_aware_fails(make_policy, tmp_path):
     make_policy().save_pretrained(tmp_path)
     wrapped_class = type(wrap_policy(make_policy()))
-    with pytest.raises(FileNotFoundError, match="has no force_adapter.json; is it a force-aware policy checkpoint"):
+    with pytest.raises(FileNotFoundError, match="has no force_adapter.json"):
         wrapped_class.from_pretrained(tmp_path)
 
 

@@ -1,0 +1,192 @@
+"""``force-adapter-split-force``: move a wrench kept inside ``observation.state`` into ``observation.force``.
+
+ForceVLA's data keeps the F/T reading at ``observation.state[7:13]``. This writes a *new*
+LeRobotDataset v3 in which those values are the separate float32 feature ``observation.force``
+(names fx fy fz tx ty tz), removed from the state unless ``--keep-in-state``, optionally tared
+(each episode's bias, the mean of its first ``--tare-frames`` readings, subtracted), with fresh
+statistics. The input is only read. The result is built in a scratch folder next to the output,
+reloaded and checked, and only then moved into place, so an interrupted run leaves no partial
+output. Videos are copied, not re-encoded (LeRobot's ``modify_features``).
+
+    force-adapter-split-force --input-root data/forcevla --output-root data/forcevla_force --tare-frames 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import shutil
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from lerobot.datasets.dataset_tools import modify_features, recompute_stats
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import OBS_STATE
+
+FORCE_KEY = "observation.force"
+FORCE_NAMES = ["fx", "fy", "fz", "tx", "ty", "tz"]
+_KEPT_STATE = "observation.state_without_force"  # scratch feature name between the two passes
+
+
+def parse_slice(text: str) -> slice:
+    """``"7:13"`` -> slice(7, 13)."""
+    try:
+        start, stop = (int(part) for part in text.split(":"))
+    except ValueError:
+        raise ValueError(f"--force-slice must look like START:STOP (e.g. 7:13), got {text!r}") from None
+    return slice(start, stop)
+
+
+def split_force(
+    input_root: Path,
+    output_root: Path,
+    *,
+    force_slice: slice = slice(7, 13),
+    tare_frames: int = 0,
+    keep_in_state: bool = False,
+    input_repo_id: str | None = None,
+    output_repo_id: str | None = None,
+) -> LeRobotDataset:
+    """Write the converted copy of the dataset at ``input_root`` to ``output_root`` and return it."""
+    input_root, output_root = Path(input_root), Path(output_root)
+    if output_root.exists():
+        raise FileExistsError(f"--output-root {output_root} already exists; choose a new folder")
+    if output_root.resolve() == input_root.resolve():
+        raise ValueError("--output-root must differ from --input-root: the input is never modified")
+    if tare_frames < 0:
+        raise ValueError(f"--tare-frames must be >= 0, got {tare_frames}")
+    source = LeRobotDataset(input_repo_id or f"local/{input_root.name}", root=input_root)
+    state_info = _check_source(source, force_slice)
+    state, episodes, frames = _read_states(source)
+    force = state[:, force_slice] - _episode_bias(state[:, force_slice], episodes, frames, tare_frames)
+    keep = np.ones(state.shape[1], dtype=bool)
+    keep[force_slice] = False
+
+    force_info = {"dtype": "float32", "shape": (6,), "names": FORCE_NAMES}
+    kept_info = {**state_info, "shape": (int(keep.sum()),), "names": _kept_names(state_info["names"], keep)}
+    repo_id = output_repo_id or f"local/{output_root.name}"
+    scratch = [output_root.with_name(f".{output_root.name}.{stage}") for stage in ("pass1", "pass2")]
+    for folder in scratch:
+        shutil.rmtree(folder, ignore_errors=True)
+    try:
+        if keep_in_state:
+            _modify(source, {FORCE_KEY: (force, force_info)}, None, scratch[1], repo_id)
+        else:  # LeRobot cannot replace a feature in one pass: write the reduced state aside, then rename it
+            add = {FORCE_KEY: (force, force_info), _KEPT_STATE: (state[:, keep], kept_info)}
+            moved = _modify(source, add, [OBS_STATE], scratch[0], repo_id)
+            _modify(moved, {OBS_STATE: (state[:, keep], kept_info)}, [_KEPT_STATE], scratch[1], repo_id)
+        recompute_stats(LeRobotDataset(repo_id, root=scratch[1]))
+        _check_result(LeRobotDataset(repo_id, root=scratch[1]), source)
+        scratch[1].rename(output_root)
+    finally:
+        for folder in scratch:
+            shutil.rmtree(folder, ignore_errors=True)
+    return LeRobotDataset(repo_id, root=output_root)
+
+
+def _modify(dataset: LeRobotDataset, add: dict, remove: list[str] | None, root: Path, repo_id: str) -> LeRobotDataset:
+    return modify_features(dataset, add_features=add, remove_features=remove, output_dir=root, repo_id=repo_id)
+
+
+def _read_states(source: LeRobotDataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """State [N, S] (float32), episode and frame indices [N], in dataset order (how LeRobot adds columns)."""
+    table = source.hf_dataset.with_format("numpy")
+    index = np.asarray(table["index"])
+    if not np.array_equal(index, np.arange(len(index))):
+        raise ValueError(f"dataset {source.root} is not stored in index order; cannot align the new columns")
+    state = np.stack(table[OBS_STATE]).astype(np.float32)
+    return state, np.asarray(table["episode_index"]), np.asarray(table["frame_index"])
+
+
+def _kept_names(names, keep: np.ndarray):
+    """State names without the moved entries (a list, or a dict holding one list, as LeRobot writes them)."""
+    if isinstance(names, list):
+        return [name for name, k in zip(names, keep, strict=True) if k]
+    if isinstance(names, dict) and len(names) == 1:
+        (axis, values), = names.items()
+        return {axis: _kept_names(list(values), keep)}
+    return None
+
+
+def _check_source(source: LeRobotDataset, force_slice: slice) -> dict:
+    features = source.meta.features
+    if OBS_STATE not in features:
+        raise KeyError(f"dataset {source.root} has no {OBS_STATE!r}; its features are {sorted(features)}")
+    if FORCE_KEY in features:
+        raise ValueError(f"dataset {source.root} already has {FORCE_KEY!r}; nothing to split")
+    info = features[OBS_STATE]
+    size = info["shape"][0]
+    start, stop, step = force_slice.indices(size)
+    if step != 1 or stop - start != 6 or force_slice.start < 0 or force_slice.stop > size:
+        raise ValueError(
+            f"--force-slice must select 6 consecutive entries of {OBS_STATE} (size {size}), "
+            f"got {force_slice.start}:{force_slice.stop}"
+        )
+    return info
+
+
+def _episode_bias(wrench: np.ndarray, episodes: np.ndarray, frames: np.ndarray, tare_frames: int) -> np.ndarray:
+    """Per row [N, 6], its episode's mean wrench over the first ``tare_frames`` frames (zeros without a tare)."""
+    bias = np.zeros_like(wrench)
+    if not tare_frames:
+        return bias
+    for episode in np.unique(episodes):
+        rows = episodes == episode
+        first = rows & (frames < tare_frames)
+        if not first.any():
+            raise ValueError(f"episode {episode} has no frames to tare from")
+        bias[rows] = wrench[first].mean(axis=0, dtype=np.float64)
+    return bias
+
+
+def _check_result(result: LeRobotDataset, source: LeRobotDataset) -> None:
+    """The converted dataset reloads with every frame and episode, and has force statistics."""
+    if (result.meta.total_frames, result.meta.total_episodes) != (source.meta.total_frames, source.meta.total_episodes):
+        raise RuntimeError(
+            f"converted dataset has {result.meta.total_frames} frames / {result.meta.total_episodes} episodes, "
+            f"the input {source.meta.total_frames} / {source.meta.total_episodes}"
+        )
+    stats = (result.meta.stats or {}).get(FORCE_KEY, {})
+    for name in ("mean", "std", "min", "max"):
+        if np.asarray(stats.get(name, [])).shape != (6,):
+            raise RuntimeError(f"converted dataset lacks 6-value {name!r} statistics for {FORCE_KEY}")
+    if tuple(result[0][FORCE_KEY].shape) != (6,):
+        raise RuntimeError(f"reloaded frame 0 has {FORCE_KEY} of shape {tuple(result[0][FORCE_KEY].shape)}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="force-adapter-split-force", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--input-root", type=Path, required=True, help="LeRobotDataset folder to read (never modified)")
+    parser.add_argument("--output-root", type=Path, required=True, help="new dataset folder (must not exist)")
+    parser.add_argument("--force-slice", type=parse_slice, default=slice(7, 13), help="START:STOP in the state (7:13)")
+    parser.add_argument("--tare-frames", type=int, default=0, help="subtract each episode's mean of its first N frames")
+    parser.add_argument("--keep-in-state", action="store_true", help="leave the wrench in observation.state too")
+    parser.add_argument("--input-repo-id", help="repo id of the input (default: local/<folder name>)")
+    parser.add_argument("--output-repo-id", help="repo id of the output (default: local/<folder name>)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    try:
+        result = split_force(
+            args.input_root,
+            args.output_root,
+            force_slice=args.force_slice,
+            tare_frames=args.tare_frames,
+            keep_in_state=args.keep_in_state,
+            input_repo_id=args.input_repo_id,
+            output_repo_id=args.output_repo_id,
+        )
+    except (OSError, KeyError, ValueError, RuntimeError) as error:
+        print(f"force-adapter-split-force: error: {error}", file=sys.stderr)
+        return 2
+    stats = result.meta.stats[FORCE_KEY]
+    print(
+        f"wrote {result.root}: {result.meta.total_episodes} episodes, {result.meta.total_frames} frames; "
+        f"{FORCE_KEY} mean {np.round(stats['mean'], 3).tolist()} std {np.round(stats['std'], 3).tolist()}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

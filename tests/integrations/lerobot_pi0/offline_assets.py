@@ -1,0 +1,129 @@
+"""What the CLI tests need without the hub: a PaliGemma-named tokenizer, a force dataset, a pi0 checkpoint."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.policies.pi0.processor_pi0 import make_pi0_pre_post_processors
+from lerobot_policy_pi0_force.sized_pi0 import TINY_SIZES, SizedPI0Config, SizedPI0Policy
+from tokenizers import Tokenizer, models, pre_tokenizers
+from transformers import PreTrainedTokenizerFast
+
+TOKENIZER_REPO = "google/paligemma-3b-pt-224"  # the name pi0's processor asks for
+FPS, FRAMES, STATE_DIM, ACTION_DIM, IMAGE = 10, 12, 4, 4, 56
+TASK = "press the button until it clicks"
+WORDS = "press the button until it clicks insert plug into socket wipe board".split()
+
+
+def install_tokenizer() -> None:
+    """A word-level tokenizer saved in the hub cache under pi0's tokenizer repo id (HF_HUB_OFFLINE=1)."""
+    snapshot = Path(os.environ["HF_HUB_CACHE"]) / f"models--{TOKENIZER_REPO.replace('/', '--')}"
+    commit = "0" * 40
+    folder = snapshot / "snapshots" / commit
+    if (folder / "tokenizer.json").is_file():
+        return
+    vocab = {token: i for i, token in enumerate(["<pad>", "<eos>", "<bos>", "<unk>", *WORDS])}
+    core = Tokenizer(models.WordLevel(vocab, unk_token="<unk>"))
+    core.pre_tokenizer = pre_tokenizers.Whitespace()
+    tokenizer = PreTrainedTokenizerFast(
+        tokenizer_object=core, pad_token="<pad>", eos_token="<eos>", bos_token="<bos>", unk_token="<unk>"
+    )
+    tokenizer.save_pretrained(folder)
+    (folder / "config.json").write_text(json.dumps({"model_type": "paligemma"}))
+    (snapshot / "refs").mkdir(parents=True, exist_ok=True)
+    (snapshot / "refs" / "main").write_text(commit)
+
+
+def force_features(use_videos: bool = False) -> dict:
+    image = {"dtype": "video" if use_videos else "image", "shape": (IMAGE, IMAGE, 3), "names": ["height", "width", "channels"]}
+    return {
+        "observation.images.front": image,
+        "observation.state": {"dtype": "float32", "shape": (STATE_DIM,), "names": [f"s{i}" for i in range(STATE_DIM)]},
+        "observation.force": {"dtype": "float32", "shape": (6,), "names": ["fx", "fy", "fz", "tx", "ty", "tz"]},
+        "action": {"dtype": "float32", "shape": (ACTION_DIM,), "names": [f"a{i}" for i in range(ACTION_DIM)]},
+    }
+
+
+def make_force_dataset(root: Path, episodes: int = 2, seed: int = 0) -> LeRobotDataset:
+    """Episodes in which the action's sign follows the vertical force: a policy must read the force."""
+    rng = np.random.default_rng(seed)
+    dataset = LeRobotDataset.create(
+        repo_id="local/force_tiny", fps=FPS, root=root, features=force_features(), use_videos=False
+    )
+    for _ in range(episodes):
+        for _ in range(FRAMES):
+            force = rng.normal(size=6).astype(np.float32)
+            action = np.full(ACTION_DIM, np.sign(force[2]), dtype=np.float32) + 0.1 * rng.normal(size=ACTION_DIM)
+            dataset.add_frame({
+                "observation.images.front": rng.integers(0, 255, (IMAGE, IMAGE, 3), dtype=np.uint8),
+                "observation.state": rng.normal(size=STATE_DIM).astype(np.float32),
+                "observation.force": force,
+                "action": action.astype(np.float32),
+                "task": TASK,
+            })  # fmt: skip
+        dataset.save_episode()
+    dataset.finalize()
+    return dataset
+
+
+TINY_PI0_SETTINGS = {
+    **TINY_SIZES, "chunk_size": 4, "n_action_steps": 4, "max_state_dim": 16, "max_action_dim": 8,
+    "tokenizer_max_length": 8, "num_inference_steps": 2, "device": "cpu",
+}  # fmt: skip
+
+
+def cli_size_args() -> list[str]:
+    """``--policy.<size>=...`` for `TINY_PI0_SETTINGS`."""
+    args = []
+    for name, value in TINY_PI0_SETTINGS.items():
+        value = f"[{','.join(map(str, value))}]" if isinstance(value, tuple) else value
+        args.append(f"--policy.{name}={value}")
+    return args
+
+
+def save_tiny_pi0(directory: Path, dataset: LeRobotDataset, seed: int = 0) -> SizedPI0Policy:
+    """A random tiny pi0 (no force adapter) saved like a LeRobot checkpoint: weights, config, processors."""
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    features = dataset_to_policy_features(dataset.meta.features)
+    features.pop("observation.force")
+    config = SizedPI0Config(
+        **TINY_PI0_SETTINGS,
+        input_features={k: f for k, f in features.items() if k != "action"},
+        output_features={"action": features["action"]},
+    )
+    torch.manual_seed(seed)
+    policy = SizedPI0Policy(config)
+    policy.save_pretrained(directory)
+    pre, post = make_pi0_pre_post_processors(config, dataset.meta.stats)
+    pre.save_pretrained(directory)
+    post.save_pretrained(directory)
+    return policy
+
+
+def make_state_wrench_dataset(root: Path, episodes: int = 2, frames: int = 5, use_videos: bool = False) -> LeRobotDataset:
+    """A ForceVLA-style dataset: 13-D state = 7 joints/gripper, then the wrench at [7:13]."""
+    rng = np.random.default_rng(1)
+    features = force_features(use_videos)
+    features.pop("observation.force")
+    features["observation.state"] = {"dtype": "float32", "shape": (13,), "names": [f"q{i}" for i in range(13)]}
+    dataset = LeRobotDataset.create(repo_id="local/state_wrench", fps=FPS, root=root, features=features, use_videos=use_videos)
+    for episode in range(episodes):
+        bias = np.arange(6, dtype=np.float32) + 10 * episode
+        for _ in range(frames):
+            state = rng.normal(size=13).astype(np.float32)
+            state[7:13] += bias
+            dataset.add_frame({
+                "observation.images.front": rng.integers(0, 255, (IMAGE, IMAGE, 3), dtype=np.uint8),
+                "observation.state": state,
+                "action": rng.normal(size=ACTION_DIM).astype(np.float32),
+                "task": TASK,
+            })  # fmt: skip
+        dataset.save_episode()
+    dataset.finalize()
+    return dataset
