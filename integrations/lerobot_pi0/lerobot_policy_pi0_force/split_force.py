@@ -35,7 +35,7 @@ def parse_slice(text: str) -> slice:
     try:
         start, stop = (int(part) for part in text.split(":"))
     except ValueError:
-        raise ValueError(f"--force-slice must look like START:STOP (e.g. 7:13), got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"--force-slice must look like START:STOP (e.g. 7:13), got {text!r}") from None
     return slice(start, stop)
 
 

@@ -1,0 +1,186 @@
+"""``lerobot-train`` / ``lerobot-eval`` / ``accelerate launch`` with ``--policy.type=pi0_force``, offline.
+
+One tiny dataset (images, state, force, actions), one tiny pi0 checkpoint and a local tokenizer
+serve every run; each CLI run takes 10-25 s on one core, so the runs are few and shared.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from offline_assets import cli_size_args, install_tokenizer, make_force_dataset, make_state_wrench_dataset, save_tiny_pi0
+from safetensors.torch import load_file
+
+BIN = Path(sys.executable).parent
+HERE = Path(__file__).parent
+
+
+def run(args: list[str], cwd: Path, expect_ok: bool = True) -> str:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": f"{HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    done = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    log = done.stdout + done.stderr
+    if expect_ok and done.returncode != 0:
+        raise AssertionError(f"{' '.join(args[:3])} failed ({done.returncode}):\n{log[-4000:]}")
+    if not expect_ok and done.returncode == 0:
+        raise AssertionError(f"{' '.join(args[:3])} unexpectedly succeeded")
+    return log
+
+
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("cli")
+    install_tokenizer()
+    dataset = make_force_dataset(root / "dataset")
+    save_tiny_pi0(root / "pi0", dataset)
+    return {"root": root, "dataset": root / "dataset", "pi0": root / "pi0"}
+
+
+def train_args(assets: dict[str, Path], output: Path, *extra: str, dataset: Path | None = None) -> list[str]:
+    return [
+        str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args(),
+        f"--policy.pretrained_path={assets['pi0']}", "--policy.push_to_hub=false",
+        "--dataset.repo_id=local/force_tiny", f"--dataset.root={dataset or assets['dataset']}",
+        "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
+        "--wandb.enable=false", f"--output_dir={output}", *extra,
+    ]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trained(assets) -> tuple[Path, str]:
+    """4 steps from the pi0 checkpoint with the router losses on; checkpoints at steps 2 and 4."""
+    output = assets["root"] / "run"
+    log = run(train_args(assets, output, "--policy.force_adapter.load_balance_coef=0.01"), assets["root"])
+    return output, log
+
+
+def test_lerobot_train_discovers_the_plugin_trains_logs_and_saves(trained):
+    output, log = trained
+    assert "'type': 'pi0_force'" in log  # draccus knew the type: LeRobot imported the plugin by itself
+    steps = [line for line in log.splitlines() if " step:" in line]
+    assert len(steps) == 4
+    assert all("loss:" in s and "action_loss:" in s and "force_adapter/load_balance_loss:" in s for s in steps)
+    checkpoint = output / "checkpoints" / "000004" / "pretrained_model"
+    config = json.loads((checkpoint / "config.json").read_text())
+    assert config["type"] == "pi0_force" and config["force_adapter"]["load_balance_coef"] == 0.01
+    weights = load_file(checkpoint / "model.safetensors")
+    assert "model.force_adapter.out_proj.weight" in weights and int(weights["training_rng.step"]) == 4
+    assert weights["model.force_adapter.out_proj.weight"].abs().sum() > 0  # the adapter trained from zero
+
+
+def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, assets):
+    output, _ = trained
+    resumed = assets["root"] / "resumed"
+    shutil.copytree(output, resumed, symlinks=True)
+    shutil.rmtree(resumed / "checkpoints" / "000004")
+    (resumed / "checkpoints" / "last").unlink()
+    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
+    log = run(
+        [str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"],
+        assets["root"],
+    )
+    assert "step:3" in log and "step:1 " not in log
+    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    assert uninterrupted.keys() == continued.keys()
+    for key, value in uninterrupted.items():
+        assert torch.equal(value, continued[key]), key
+
+
+def test_from_pretrained_rebuilds_config_adapter_and_processors(trained, assets):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
+
+    checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
+    policy, preprocessor, postprocessor = PI0ForcePolicy.from_pretrained_with_processors(checkpoint)
+    assert policy.config.force_adapter.load_balance_coef == 0.01
+    saved = load_file(checkpoint / "model.safetensors")
+    assert torch.equal(policy.state_dict()["model.force_adapter.out_proj.weight"], saved["model.force_adapter.out_proj.weight"])
+
+    dataset = LeRobotDataset("local/force_tiny", root=assets["dataset"])
+    frame = dataset[3]
+    stats = dataset.meta.stats["observation.force"]
+    batch = preprocessor({k: v[None] if isinstance(v, torch.Tensor) else v for k, v in frame.items()})  # as lerobot-record
+    expected = (frame["observation.force"] - torch.as_tensor(stats["mean"])) / (torch.as_tensor(stats["std"]) + 1e-8)
+    torch.testing.assert_close(batch["observation.force"][0], expected.float(), rtol=1e-5, atol=1e-6)
+    actions = postprocessor(policy.select_action(batch))
+    assert actions.shape == (1, 4) and torch.isfinite(actions).all()
+
+
+def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
+    checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
+    output = assets["root"] / "eval"
+    run(
+        [
+            str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
+            "--env.discover_packages_path=force_test_env", "--eval.n_episodes=2", "--eval.batch_size=1",
+            "--policy.device=cpu", f"--output_dir={output}",
+        ],  # fmt: skip
+        assets["root"],
+    )
+    info = json.loads((output / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 2
+    assert 0.0 <= info["overall"]["pc_success"] <= 100.0
+    assert len(list((output / "videos").rglob("*.mp4"))) == 2
+
+
+def test_lora_training_saves_only_lora_and_adapter_weights_and_reloads(assets):
+    from lerobot.configs import PreTrainedConfig
+    from lerobot.policies.factory import make_policy
+    from peft import PeftModel
+
+    output = assets["root"] / "lora"
+    log = run(train_args(assets, output, "--peft.method_type=LORA", "--peft.r=4", "--policy.optimizer_lr=1e-2"), assets["root"])
+    learnable = int(log.split("num_learnable_params=")[1].split()[0])
+    total = int(log.split("num_total_params=")[1].split()[0])
+    assert learnable < total / 4
+
+    checkpoint = output / "checkpoints" / "000004" / "pretrained_model"
+    assert not (checkpoint / "model.safetensors").exists()
+    saved = load_file(checkpoint / "adapter_model.safetensors")
+    not_lora = {k for k in saved if ".lora_" not in k}
+    assert not_lora and all(".force_adapter." in k or ".training_rng." in k for k in not_lora), sorted(not_lora)[:5]
+    assert any(".gemma_expert." in k for k in saved) and any(".language_model." in k for k in saved)
+    assert not any("vision_tower" in k for k in saved)
+    assert saved["base_model.model.model.force_adapter.out_proj.weight"].abs().sum() > 0
+
+    config = PreTrainedConfig.from_pretrained(checkpoint)
+    config.pretrained_path = checkpoint
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    policy = make_policy(config, ds_meta=LeRobotDatasetMetadata("local/force_tiny", root=assets["dataset"]))
+    assert isinstance(policy, PeftModel)
+    state = policy.state_dict()
+    for key, value in saved.items():
+        loaded_key = key.replace(".lora_A.weight", ".lora_A.default.weight").replace(".lora_B.weight", ".lora_B.default.weight")
+        loaded_key = loaded_key.replace(".force_adapter.", ".force_adapter.modules_to_save.default.")
+        loaded_key = loaded_key.replace("training_rng.", "training_rng.modules_to_save.default.")
+        assert torch.equal(state[loaded_key], value), key
+
+
+def test_two_process_ddp_under_accelerate_launch_with_idle_experts(assets):
+    # 8 experts, horizon 4, batch 1 per rank: each rank routes 4 tokens, so >= 4 experts idle every step.
+    output = assets["root"] / "ddp"
+    args = train_args(assets, output, "--policy.force_adapter.num_experts=8")
+    args = [a for a in args if not a.startswith("--batch_size")] + ["--batch_size=1"]
+    launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
+              "--mixed_precision=no", "--dynamo_backend=no", "-m", "lerobot.scripts.lerobot_train", *args[1:]]  # fmt: skip
+    log = run(launch, assets["root"])
+    assert "Effective batch size: 1 x 2 = 2" in log
+    assert len([line for line in log.splitlines() if " step:" in line]) == 4
+    weights = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    assert weights["model.force_adapter.moe.router.weight"].shape == (8, 64)
+
+
+def test_a_dataset_without_the_force_key_fails_at_start_up_listing_its_keys(assets):
+    dataset = make_state_wrench_dataset(assets["root"] / "no_force")
+    del dataset
+    log = run(train_args(assets, assets["root"] / "no_force_run", dataset=assets["root"] / "no_force"), assets["root"], expect_ok=False)
+    assert "pi0_force reads the force from 'observation.force'" in log
+    assert "'observation.images.front', 'observation.state'" in log

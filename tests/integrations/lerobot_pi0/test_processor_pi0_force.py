@@ -1,0 +1,54 @@
+"""`make_pi0_force_pre_post_processors`: the force is normalized with the dataset's statistics."""
+
+import pytest
+import torch
+from lerobot.configs.types import NormalizationMode
+from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
+from offline_assets import install_tokenizer
+from test_modeling_pi0_force import force_config
+
+FORCE = torch.tensor([[1.0, -2.0, 3.0, 0.5, 0.0, -1.0]])
+STATS = {
+    "observation.force": {
+        "mean": torch.tensor([1.0, 0.0, 1.0, 0.0, 0.0, 0.0]), "std": torch.full((6,), 2.0),
+        "min": torch.full((6,), -4.0), "max": torch.full((6,), 4.0),
+    },
+    "observation.state": {"mean": torch.zeros(5), "std": torch.ones(5)},
+    "action": {"mean": torch.zeros(4), "std": torch.ones(4)},
+}  # fmt: skip
+
+
+def preprocess(config, stats=STATS) -> dict:
+    install_tokenizer()
+    pre, _ = make_pi0_force_pre_post_processors(config, stats)
+    batch = {"observation.force": FORCE.clone(), "observation.state": torch.zeros(1, 5), "task": ["press the button"]}
+    return pre(batch)
+
+
+@pytest.mark.parametrize(
+    ("mode", "expected"),
+    [
+        (NormalizationMode.MEAN_STD, (FORCE - STATS["observation.force"]["mean"]) / 2.0),
+        (NormalizationMode.MIN_MAX, FORCE / 4.0),
+        (NormalizationMode.IDENTITY, FORCE),
+    ],
+)
+def test_the_force_is_normalized_in_the_configured_mode(mode, expected):
+    batch = preprocess(force_config(force_normalization=mode))
+    torch.testing.assert_close(batch["observation.force"], expected, rtol=1e-5, atol=1e-6)
+    assert batch["observation.language.tokens"].shape == (1, force_config().tokenizer_max_length)
+
+
+def test_statistics_without_the_force_are_refused():
+    stats = {k: v for k, v in STATS.items() if k != "observation.force"}
+    with pytest.raises(KeyError, match="no entry for the force key 'observation.force'; they cover"):
+        preprocess(force_config(), stats)
+
+
+def test_statistics_missing_what_the_mode_needs_are_refused():
+    stats = {**STATS, "observation.force": {"mean": torch.zeros(6), "std": torch.ones(6)}}
+    with pytest.raises(KeyError, match=r"needs stats\['observation.force'\]\['q01'\]"):
+        preprocess(force_config(force_normalization=NormalizationMode.QUANTILES), stats)
+    stats = {**STATS, "observation.force": {"mean": torch.zeros(3), "std": torch.ones(3)}}
+    with pytest.raises(ValueError, match=r"must have 6 values, got 3"):
+        preprocess(force_config(), stats)

@@ -1,0 +1,67 @@
+"""``force-adapter-split-force``: the wrench moves from the state into ``observation.force``."""
+
+import hashlib
+
+import numpy as np
+import pytest
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot_policy_pi0_force.split_force import main, split_force
+from offline_assets import make_state_wrench_dataset
+
+
+def digest(root) -> dict:
+    return {p.relative_to(root): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    root = tmp_path_factory.mktemp("split") / "state_wrench"
+    make_state_wrench_dataset(root, episodes=2, frames=5, use_videos=True)
+    return root
+
+
+def test_the_wrench_is_split_out_tared_and_the_input_is_untouched(source, tmp_path):
+    before = digest(source)
+    assert main(["--input-root", str(source), "--output-root", str(tmp_path / "out"), "--tare-frames", "2"]) == 0
+    assert digest(source) == before
+
+    original = LeRobotDataset("local/in", root=source)
+    result = LeRobotDataset("local/out", root=tmp_path / "out")
+    assert result.meta.features["observation.force"]["names"] == ["fx", "fy", "fz", "tx", "ty", "tz"]
+    assert tuple(result.meta.features["observation.state"]["shape"]) == (7,)
+    assert result.meta.features["observation.state"]["names"] == [f"q{i}" for i in range(7)]
+    assert len(result) == len(original) == 10 and result.meta.video_keys == ["observation.images.front"]
+    states = torch.stack([original[i]["observation.state"] for i in range(10)])
+    wrench = states[:, 7:13]
+    bias = torch.cat([wrench[:2].mean(0).expand(5, 6), wrench[5:7].mean(0).expand(5, 6)])
+    for i in range(10):
+        frame = result[i]
+        torch.testing.assert_close(frame["observation.force"], wrench[i] - bias[i], rtol=1e-5, atol=1e-5)
+        assert torch.equal(frame["observation.state"], states[i, :7])
+        assert torch.equal(frame["action"], original[i]["action"])
+    force = (wrench - bias).numpy()
+    np.testing.assert_allclose(result.meta.stats["observation.force"]["mean"], force.mean(0), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(result.meta.stats["observation.force"]["std"], force.std(0), rtol=1e-4, atol=1e-5)
+
+
+def test_keep_in_state_without_tare(source, tmp_path):
+    result = split_force(source, tmp_path / "out", keep_in_state=True)
+    frame = result[3]
+    assert frame["observation.state"].shape == (13,)
+    assert torch.equal(frame["observation.force"], frame["observation.state"][7:13])
+
+
+def test_bad_requests_fail_before_writing_anything(source, tmp_path, capsys):
+    with pytest.raises(ValueError, match="must select 6 consecutive entries of observation.state"):
+        split_force(source, tmp_path / "out", force_slice=slice(7, 12))
+    with pytest.raises(ValueError, match="must select 6 consecutive"):
+        split_force(source, tmp_path / "out", force_slice=slice(10, 16))
+    (tmp_path / "taken").mkdir()
+    with pytest.raises(FileExistsError, match="already exists"):
+        split_force(source, tmp_path / "taken")
+    with pytest.raises(SystemExit) as exit_:
+        main(["--input-root", str(source), "--output-root", str(tmp_path / "x"), "--force-slice", "7-13"])
+    assert exit_.value.code == 2
+    assert "--force-slice must look like START:STOP" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
