@@ -29,6 +29,7 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/cost.py
+	$(BIN)/python benchmarks/lora_size.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
