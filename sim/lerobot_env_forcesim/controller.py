@@ -1,0 +1,65 @@
+"""Cartesian impedance control of the Panda's tool-centre point, run at every physics step.
+
+    tau = J^T [K_p e_p - D_p v ; K_r e_r - D_r w] + bias(q, qd) + N (k_n (q0 - q) - d_n qd)
+
+``e_p`` / ``e_r`` are the position and rotation-vector errors to the setpoint, ``bias`` is MuJoCo's
+gravity + Coriolis force, and ``N`` projects a posture term into the Jacobian's null space, so
+the tool behaves like a spring-damper in Cartesian space: pressing 1 cm into a surface gives
+``K_p`` x 1 cm of force, which is what makes contact forces gentle and readable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ImpedanceGains:
+    translation: tuple[float, float, float] = (2000.0, 2000.0, 1500.0)  # N/m
+    rotation: float = 60.0  # N m / rad
+    damping_ratio: float = 1.0
+    null_stiffness: float = 10.0
+    null_damping: float = 2.0
+
+
+class CartesianImpedance:
+    """Torques for the arm's first ``n`` joints that pull site ``site`` towards a pose setpoint."""
+
+    def __init__(self, model: mujoco.MjModel, site: str, q_home: np.ndarray, gains: ImpedanceGains = ImpedanceGains()) -> None:
+        self.model = model
+        self.site = model.site(site).id
+        self.n = len(q_home)
+        self.q_home = np.asarray(q_home, dtype=np.float64)
+        self.kp = np.array(gains.translation)
+        self.kr = gains.rotation
+        self.dp = 2 * gains.damping_ratio * np.sqrt(self.kp * 2.0)  # ~2 kg effective mass at the tool
+        self.dr = 2 * gains.damping_ratio * np.sqrt(self.kr * 0.05)
+        self.gains = gains
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self._quat = np.zeros(4)
+        self._err_quat = np.zeros(4)
+        self._rotvec = np.zeros(3)
+
+    def torques(self, data: mujoco.MjData, target_pos: np.ndarray, target_quat: np.ndarray) -> np.ndarray:
+        n = self.n
+        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site)
+        jac = np.vstack([self._jacp[:, :n], self._jacr[:, :n]])  # [6, n]
+        qd = data.qvel[:n]
+        velocity = jac @ qd
+        pos_error = target_pos - data.site_xpos[self.site]
+        mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site])
+        conj = self._quat * np.array([1.0, -1.0, -1.0, -1.0])
+        mujoco.mju_mulQuat(self._err_quat, target_quat, conj)
+        mujoco.mju_quat2Vel(self._rotvec, self._err_quat, 1.0)
+        wrench = np.concatenate([
+            self.kp * pos_error - self.dp * velocity[:3],
+            self.kr * self._rotvec - self.dr * velocity[3:],
+        ])  # fmt: skip
+        tau = jac.T @ wrench + data.qfrc_bias[:n]
+        posture = self.gains.null_stiffness * (self.q_home - data.qpos[:n]) - self.gains.null_damping * qd
+        projector = np.eye(n) - jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), jac)
+        return tau + projector @ posture

@@ -1,0 +1,182 @@
+"""`ForceSimEnv`: a gymnasium env of the Panda doing one contact-rich task, with a wrist F/T sensor.
+
+Observation (LeRobot's keys: ``pixels/<camera>`` -> ``observation.images.<camera>``, ``agent_pos`` ->
+``observation.state``, ``force`` -> ``observation.force``):
+- ``pixels``: ``front`` (fixed, third person) and ``wrist`` cameras, uint8 [S, S, 3];
+- ``agent_pos`` [7]: tool-centre-point position (m) and orientation quaternion (w, x, y, z), world frame;
+- ``force`` [6]: the F/T reading (Fx, Fy, Fz in N; Tx, Ty, Tz in N m) in the sensor frame, averaged
+  over the control period, tared at reset, with the `SensorModel`'s noise, drift and saturation.
+
+Action [6]: a delta tool pose per control step, ``(dx, dy, dz)`` in m and a rotation vector
+``(rx, ry, rz)`` in rad, both in the world frame. Each component is clipped to ``ACTION_LIMIT``
+(1 cm, 0.05 rad); the resulting position setpoint is clipped to ``WORKSPACE``. A NaN, an inf or a
+wrong shape raises ValueError. The tools are rigid, so there is no gripper command.
+
+Control: ``control_hz`` (20) setpoints a second, interpolated over the 2 ms physics steps, each
+running the Cartesian impedance controller.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from .controller import CartesianImpedance
+from .scene import TABLE_TOP, build_model
+from .sensor import SensorModel, WrenchSensor
+from .tasks import make_task
+from .tasks.base import StepView, Task
+
+ACTION_LIMIT = np.array([0.01, 0.01, 0.01, 0.05, 0.05, 0.05])
+WORKSPACE = (np.array([0.25, -0.35, TABLE_TOP]), np.array([0.8, 0.35, 0.7]))
+Q_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+SETTLE_S = 0.3
+CAMERAS = ("front", "wrist")
+
+
+class ForceSimEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        task: str | Task = "insert_plug",
+        variant: str = "default",
+        image_size: int = 128,
+        control_hz: int = 20,
+        sensor: SensorModel | None = None,
+        render_mode: str | None = "rgb_array",
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        if 500 % control_hz:
+            raise ValueError(f"control_hz must divide the 500 Hz physics rate, got {control_hz}")
+        self.task = make_task(task, variant) if isinstance(task, str) else task
+        self.render_mode = render_mode
+        self.image_size = image_size
+        self.control_hz = control_hz
+        self.metadata = {**self.metadata, "render_fps": control_hz}
+        self.sensor_model = sensor or SensorModel()
+        self.model = build_model(self.task.tool(), self.task.objects(), image_size, self.task.assets())
+        self.data = mujoco.MjData(self.model)
+        self.substeps = round(1.0 / (control_hz * self.model.opt.timestep))
+        self.controller = CartesianImpedance(self.model, "tcp", Q_HOME)
+        self._tcp = self.model.site("tcp").id
+        self._ft_site = self.model.site("ft_site").id
+        self._ft_adr = self.model.sensor("ft_force").adr[0], self.model.sensor("ft_torque").adr[0]
+        self._ctrl_range = self.model.actuator_ctrlrange[:7].copy()
+        self._renderer = mujoco.Renderer(self.model, image_size, image_size)
+        self.task_description = self.task.instruction
+        image = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
+        self.observation_space = gym.spaces.Dict({
+            "pixels": gym.spaces.Dict({camera: image for camera in CAMERAS}),
+            "agent_pos": gym.spaces.Box(-np.inf, np.inf, (7,), np.float32),
+            "force": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
+        })  # fmt: skip
+        self.action_space = gym.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, dtype=np.float32)
+        self._wrench = WrenchSensor(self.sensor_model, np.random.default_rng(0))
+        self._reading = np.zeros(6, np.float32)
+
+    # -- gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._wrench.rng = np.random.default_rng(self.np_random.integers(2**63))
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:7] = Q_HOME
+        self.task.reset(self.model, self.data, self.np_random)
+        mujoco.mj_forward(self.model, self.data)
+        self.target_pos = self.data.site_xpos[self._tcp].copy()
+        self.target_quat = self._site_quat(self._tcp)
+        settle = round(SETTLE_S * self.control_hz)
+        for _ in range(settle):
+            mean = self._advance(self.target_pos, self.target_quat)
+        self._wrench.reset(mean)
+        self._reading = self._wrench.read(mean)
+        self.task.start_episode()
+        self.steps = 0
+        return self._observation(), {"is_success": False}
+
+    def step(self, action):
+        action = self._check_action(action)
+        target_pos = np.clip(self.target_pos + action[:3], *WORKSPACE)
+        turn = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(turn, action[3:] / (np.linalg.norm(action[3:]) or 1.0), np.linalg.norm(action[3:]))
+        target_quat = np.zeros(4)
+        mujoco.mju_mulQuat(target_quat, turn, self.target_quat)
+        mean = self._advance(target_pos, target_quat)
+        self.target_pos, self.target_quat = target_pos, target_quat
+        self._reading = self._wrench.read(mean)
+        self.steps += 1
+        unstable = not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
+        if not unstable:
+            tared = mean - self._wrench.tare
+            rotation = self.data.site_xmat[self._ft_site].reshape(3, 3)
+            view = StepView(self.data.site_xpos[self._tcp].copy(), -rotation @ tared[:3], tared, self.data.time)
+            self.task.record_wrench(view)
+            self.task.update(self.model, self.data, view)
+        success = not unstable and self.task.succeeded()
+        failed = unstable or self.task.failed()
+        info = {"is_success": success, "unstable": unstable, **self.episode_metrics()}
+        return self._observation(), float(success), success or failed, False, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        return self._render("front")
+
+    def close(self) -> None:
+        if getattr(self, "_renderer", None) is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- helpers -------------------------------------------------------------------------------
+    def episode_metrics(self) -> dict[str, float]:
+        m = self.task.metrics
+        return {
+            "time_s": self.steps / self.control_hz,
+            "peak_force": m.peak_force,
+            "peak_torque": m.peak_torque,
+            **m.extra,
+        }
+
+    def perceived_target(self) -> np.ndarray:
+        return self.task.perceived_target()
+
+    def _check_action(self, action) -> np.ndarray:
+        array = np.asarray(action, dtype=np.float64)
+        if array.shape != (6,):
+            raise ValueError(f"action must have shape (6,) (dx, dy, dz, rx, ry, rz), got {array.shape}")
+        if not np.isfinite(array).all():
+            raise ValueError(f"action must be finite, got {array.tolist()}")
+        return np.clip(array, -ACTION_LIMIT, ACTION_LIMIT)
+
+    def _advance(self, target_pos: np.ndarray, target_quat: np.ndarray) -> np.ndarray:
+        """One control period towards the setpoint; the mean sensor wrench [6] over it."""
+        start_pos, start_quat = self.target_pos, self.target_quat
+        total = np.zeros(6)
+        force_adr, torque_adr = self._ft_adr
+        quat = np.zeros(4)
+        for i in range(self.substeps):
+            alpha = (i + 1) / self.substeps
+            quat[:] = (1 - alpha) * start_quat + alpha * target_quat * np.sign(np.dot(start_quat, target_quat) or 1)
+            quat /= np.linalg.norm(quat)
+            torques = self.controller.torques(self.data, (1 - alpha) * start_pos + alpha * target_pos, quat)
+            self.data.ctrl[:7] = np.clip(torques, self._ctrl_range[:, 0], self._ctrl_range[:, 1])
+            mujoco.mj_step(self.model, self.data)
+            total[:3] += self.data.sensordata[force_adr : force_adr + 3]
+            total[3:] += self.data.sensordata[torque_adr : torque_adr + 3]
+        return total / self.substeps
+
+    def _site_quat(self, site: int) -> np.ndarray:
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, self.data.site_xmat[site])
+        return quat
+
+    def _render(self, camera: str) -> np.ndarray:
+        self._renderer.update_scene(self.data, camera=camera)
+        return self._renderer.render()
+
+    def _observation(self) -> dict:
+        pose = np.concatenate([self.data.site_xpos[self._tcp], self._site_quat(self._tcp)]).astype(np.float32)
+        pixels = {camera: self._render(camera) for camera in CAMERAS}
+        return {"pixels": pixels, "agent_pos": pose, "force": self._reading.copy()}

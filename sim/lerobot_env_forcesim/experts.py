@@ -1,0 +1,101 @@
+"""Scripted experts, one per task: force-guided, and a variant that ignores the F/T sensor.
+
+An expert sees what a policy sees (the observation) plus where the cameras put the goal
+(`ForceSimEnv.perceived_target`, which is off by a few millimetres); never the true geometry. It
+keeps its own setpoint, as the env does (delta actions, clipped the same way), and acts on it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .env import ACTION_LIMIT, WORKSPACE, ForceSimEnv
+
+PRESS_STIFFNESS = 1500.0  # N/m, the controller's vertical stiffness: force ~ stiffness x setpoint depth
+
+
+class Expert:
+    """Base: setpoint bookkeeping; subclasses choose the next setpoint in `plan`."""
+
+    def __init__(self, use_force: bool = True) -> None:
+        self.use_force = use_force
+
+    def reset(self, env: ForceSimEnv, observation: dict) -> None:
+        self.env = env
+        self.setpoint = np.asarray(observation["agent_pos"][:3], dtype=np.float64).copy()
+        self.target = env.perceived_target()
+        self.phase = "approach"
+        self.steps_in_phase = 0
+
+    def act(self, observation: dict) -> np.ndarray:
+        desired = self.plan(np.asarray(observation["agent_pos"][:3], dtype=np.float64), np.asarray(observation["force"], dtype=np.float64))
+        delta = np.clip(desired - self.setpoint, -ACTION_LIMIT[:3], ACTION_LIMIT[:3])
+        self.setpoint = np.clip(self.setpoint + delta, *WORKSPACE)
+        self.steps_in_phase += 1
+        return np.concatenate([delta, np.zeros(3)]).astype(np.float32)
+
+    def go(self, phase: str) -> None:
+        self.phase, self.steps_in_phase = phase, 0
+
+    def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+class InsertPlugExpert(Expert):
+    """Above the seen hole; down until the face pushes back; spiral while pressing; push in on the drop.
+
+    Without force: down to the seen hole's bottom at the seen spot, and keep pushing.
+    """
+
+    CONTACT_N, SEARCH_DEPTH, DROP = 3.0, 0.003, 0.0015  # N; m below the face (~4.5 N); m
+    PITCH, SPEED, MAX_RADIUS = 0.0007, 0.0007, 0.006  # m per turn; m per step along the spiral; m
+
+    def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
+        above = self.target + np.array([0, 0, 0.015])
+        if self.phase == "approach":
+            if np.linalg.norm(tcp - above) < 0.002:
+                self.go("descend")
+            return above
+        if not self.use_force:
+            return np.array([*self.target[:2], self.target[2] - 0.03])
+        if self.phase == "descend":
+            if force[2] > self.CONTACT_N:
+                self.contact_z = tcp[2]
+                self.theta = 0.0
+                self.go("search")
+                return np.array([*tcp[:2], self.contact_z - self.SEARCH_DEPTH])
+            return self.setpoint + np.array([0, 0, -0.002])
+        if self.phase == "search":
+            if tcp[2] < self.contact_z - self.DROP:
+                self.go("insert")
+                return np.array([*tcp[:2], tcp[2] - 0.006])
+            radius = self.PITCH * self.theta / (2 * np.pi)
+            self.theta += self.SPEED / max(radius, 0.001)
+            if radius > self.MAX_RADIUS:
+                self.theta = 0.0
+            spot = self.target[:2] + radius * np.array([np.cos(self.theta), np.sin(self.theta)])
+            return np.array([*spot, self.contact_z - self.SEARCH_DEPTH])
+        return np.array([*tcp[:2], tcp[2] - 0.006])  # insert: ~9 N down, sideways compliant
+
+
+EXPERTS = {"insert_plug": InsertPlugExpert}
+
+
+def make_expert(task: str, use_force: bool = True) -> Expert:
+    if task not in EXPERTS:
+        raise ValueError(f"no expert for task {task!r}; experts: {sorted(EXPERTS)}")
+    return EXPERTS[task](use_force)
+
+
+def run_episode(env: ForceSimEnv, expert: Expert, seed: int, on_step=None) -> dict:
+    """Roll one episode out; ``on_step(observation, action)`` sees every step. Returns the final info."""
+    observation, info = env.reset(seed=seed)
+    expert.reset(env, observation)
+    for _ in range(env.task.max_steps):
+        action = expert.act(observation)
+        if on_step is not None:
+            on_step(observation, action)
+        observation, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    return info

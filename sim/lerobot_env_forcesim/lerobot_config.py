@@ -1,0 +1,58 @@
+"""``--env.type=forcesim``: the simulator as a LeRobot env, for ``lerobot-eval`` and ``lerobot-train``.
+
+    lerobot-eval --env.type=forcesim --env.task=insert_plug --policy.path=<checkpoint>
+
+Observation keys map onto the dataset's names: ``pixels/front`` -> ``observation.images.front``,
+``pixels/wrist`` -> ``observation.images.wrist``, ``agent_pos`` -> ``observation.state``,
+``force`` -> ``observation.force``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+
+from .gym_ids import NAMESPACE, gym_id
+
+
+@EnvConfig.register_subclass("forcesim")
+@dataclass
+class ForceSimEnvConfig(EnvConfig):
+    task: str | None = "insert_plug"
+    variant: str = "default"
+    fps: int = 20
+    image_size: int = 128
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(
+        default_factory=lambda: {
+            "action": "action",
+            "agent_pos": "observation.state",
+            "pixels/front": "observation.images.front",
+            "pixels/wrist": "observation.images.wrist",
+            "force": "observation.force",
+        }
+    )
+
+    def __post_init__(self) -> None:
+        image = PolicyFeature(FeatureType.VISUAL, (self.image_size, self.image_size, 3))
+        self.features = {
+            "action": PolicyFeature(FeatureType.ACTION, (6,)),
+            "agent_pos": PolicyFeature(FeatureType.STATE, (7,)),
+            "pixels/front": image,
+            "pixels/wrist": image,
+            "force": PolicyFeature(FeatureType.ENV, (6,)),
+        }
+
+    @property
+    def package_name(self) -> str:
+        return "lerobot_env_forcesim"
+
+    @property
+    def gym_id(self) -> str:
+        return gym_id(self.task) if self.task else f"{NAMESPACE}/unknown"
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {"variant": self.variant, "image_size": self.image_size, "control_hz": self.fps, "render_mode": "rgb_array"}

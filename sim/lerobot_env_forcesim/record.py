@@ -1,0 +1,157 @@
+"""``forcesim-record``: record a task's scripted expert into a LeRobotDataset v3.
+
+    forcesim-record --task insert_plug --episodes 50 --root data/insert_plug [--seed 0] [--image-size 128]
+
+Features: ``observation.images.front`` / ``observation.images.wrist`` (video), ``observation.state``
+[7] (tool pose), ``observation.force`` [6] (fx fy fz tx ty tz), ``action`` [6], and the task's
+instruction. Episode ``k`` of the attempts uses seed ``seed + k``, so a run is reproducible; failed
+expert episodes are skipped unless ``--keep-failed``. Ctrl-C stops after the current step and
+leaves a finalized dataset of the episodes already finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .env import CAMERAS, ForceSimEnv
+from .experts import make_expert, run_episode
+from .tasks import TASKS
+
+STATE_NAMES = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+FORCE_NAMES = ["fx", "fy", "fz", "tx", "ty", "tz"]
+ACTION_NAMES = ["dx", "dy", "dz", "rx", "ry", "rz"]
+
+
+def dataset_features(image_size: int, use_videos: bool = True) -> dict:
+    image = {"dtype": "video" if use_videos else "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]}
+    return {
+        **{f"observation.images.{camera}": image for camera in CAMERAS},
+        "observation.state": {"dtype": "float32", "shape": (7,), "names": STATE_NAMES},
+        "observation.force": {"dtype": "float32", "shape": (6,), "names": FORCE_NAMES},
+        "action": {"dtype": "float32", "shape": (6,), "names": ACTION_NAMES},
+    }
+
+
+class _Interrupt:
+    """Turns the first Ctrl-C into a flag checked between steps (a second one stops at once)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __enter__(self) -> _Interrupt:
+        self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, *_) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        tqdm.write("stopping after the current step; the finished episodes are kept (Ctrl-C again to abort)")
+
+    def __exit__(self, *_) -> None:
+        signal.signal(signal.SIGINT, self._previous)
+
+
+def record(
+    task: str,
+    episodes: int,
+    root: Path,
+    *,
+    seed: int = 0,
+    variant: str = "default",
+    image_size: int = 128,
+    keep_failed: bool = False,
+    max_attempts: int | None = None,
+    repo_id: str | None = None,
+    use_videos: bool = True,
+    progress: bool = True,
+):
+    """Record ``episodes`` expert episodes; returns the dataset and the number of attempts made."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    if episodes <= 0:
+        raise ValueError(f"--episodes must be > 0, got {episodes}")
+    root = Path(root)
+    if root.exists():
+        raise FileExistsError(f"--root {root} already exists; choose a new folder")
+    env = ForceSimEnv(task, variant=variant, image_size=image_size)
+    expert = make_expert(task)
+    dataset = LeRobotDataset.create(
+        repo_id=repo_id or f"local/forcesim_{task}", fps=env.control_hz, root=root,
+        features=dataset_features(image_size, use_videos), use_videos=use_videos, robot_type="panda",
+    )  # fmt: skip
+    max_attempts = max_attempts or 3 * episodes
+    attempts = 0
+    bar = tqdm(total=episodes, desc=f"recording {task}", unit="episode", disable=not progress)
+    try:
+        with _Interrupt() as interrupt:
+            while dataset.meta.total_episodes < episodes and attempts < max_attempts and not interrupt.requested:
+                frames: list[dict] = []
+
+                def keep(observation: dict, action: np.ndarray) -> None:
+                    if interrupt.requested:
+                        raise _Stop
+                    frames.append({
+                        **{f"observation.images.{c}": observation["pixels"][c] for c in CAMERAS},
+                        "observation.state": observation["agent_pos"],
+                        "observation.force": observation["force"],
+                        "action": np.asarray(action, np.float32),
+                        "task": env.task.instruction,
+                    })  # fmt: skip
+
+                try:
+                    info = run_episode(env, expert, seed + attempts, on_step=keep)
+                except _Stop:
+                    break
+                finally:
+                    attempts += 1
+                if info["is_success"] or keep_failed:
+                    for frame in frames:
+                        dataset.add_frame(frame)
+                    dataset.save_episode()
+                    bar.update(1)
+                bar.set_postfix(attempts=attempts)
+    finally:
+        bar.close()
+        dataset.finalize()
+        env.close()
+    return dataset, attempts
+
+
+class _Stop(Exception):
+    pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="forcesim-record", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", required=True, choices=sorted(TASKS))
+    parser.add_argument("--episodes", type=int, required=True)
+    parser.add_argument("--root", type=Path, required=True, help="new dataset folder (must not exist)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--variant", default="default")
+    parser.add_argument("--image-size", type=int, default=128)
+    parser.add_argument("--keep-failed", action="store_true", help="also record episodes the expert failed")
+    parser.add_argument("--repo-id")
+    args = parser.parse_args(argv)
+    try:
+        dataset, attempts = record(
+            args.task, args.episodes, args.root, seed=args.seed, variant=args.variant,
+            image_size=args.image_size, keep_failed=args.keep_failed, repo_id=args.repo_id,
+        )  # fmt: skip
+    except (OSError, ValueError) as error:
+        print(f"forcesim-record: error: {error}", file=sys.stderr)
+        return 2
+    print(f"wrote {dataset.root}: {dataset.meta.total_episodes} episodes, {dataset.meta.total_frames} frames "
+          f"({attempts} attempts)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,14 @@
+"""The tasks, by name."""
+
+from __future__ import annotations
+
+from .base import Task
+from .insert_plug import InsertPlug
+
+TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (InsertPlug,)}
+
+
+def make_task(name: str, variant: str = "default") -> Task:
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; tasks: {sorted(TASKS)}")
+    return TASKS[name](variant)
