@@ -78,7 +78,81 @@ class InsertPlugExpert(Expert):
         return np.array([*tcp[:2], tcp[2] - 0.006])  # insert: ~9 N down, sideways compliant
 
 
-EXPERTS = {"insert_plug": InsertPlugExpert}
+class PressPumpExpert(Expert):
+    """Onto the head; press 1 mm a step until the tool stops following (the hard stop); lift off.
+
+    Without force: press to the seen head height minus the stroke and a 5 mm margin, then lift off.
+    """
+
+    STROKE, CONTACT_N = 0.015, 1.0
+
+    def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
+        above = self.target + np.array([0, 0, 0.012])
+        if self.phase == "approach":
+            if np.linalg.norm(tcp - above) < 0.002:
+                self.go("press")
+                self.last_z = tcp[2]
+            return above
+        if self.phase == "press":
+            if self.use_force:
+                moved = self.last_z - tcp[2]
+                self.last_z = tcp[2]
+                if force[2] > self.CONTACT_N and moved < 0.0003 and self.steps_in_phase > 2:
+                    self.go("release")  # the tool no longer follows the setpoint: end of stroke
+                return self.setpoint + np.array([0, 0, -0.001])
+            bottom = self.target[2] - self.STROKE - 0.005
+            if self.setpoint[2] <= bottom + 1e-6:
+                self.go("release")
+            return np.array([*self.target[:2], bottom])
+        return np.array([*self.target[:2], self.target[2] + 0.03])  # release: lift off
+
+
+class WipeBoardExpert(Expert):
+    """Down onto the first mark; sweep both rows holding 10 N with a force loop; no force: follow the seen plane."""
+
+    FORCE, GAIN, SPEED = 10.0, 0.5, 0.004  # N, fraction of the force error corrected a step, m a step
+
+    def reset(self, env: ForceSimEnv, observation: dict) -> None:
+        super().reset(env, observation)
+        marks = env.task.perceived_marks()
+        first, last = marks[0], marks[len(marks) // 2 - 1]
+        second_first, second_last = marks[len(marks) // 2], marks[-1]
+        margin = np.array([0.012, 0, 0])
+        self.waypoints = [first - margin, last + margin, second_last + margin, second_first - margin]
+        self.target = self.waypoints[0]
+        self.depth = 0.0  # setpoint below the seen surface, m
+
+    def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
+        above = self.target + np.array([0, 0, 0.012])
+        if self.phase == "approach":
+            if np.linalg.norm(tcp - above) < 0.002:
+                self.go("descend" if self.use_force else "wipe")
+                self.depth = -0.012 if self.use_force else self.FORCE / PRESS_STIFFNESS
+                self.leg = 1
+            return above
+        if self.phase == "descend":
+            self.depth += 0.002
+            if force[2] > 2.0:
+                self.go("wipe")
+            return self._along(tcp)
+        if self.use_force:
+            self.depth += self.GAIN * (self.FORCE - force[2]) / PRESS_STIFFNESS
+        return self._along(tcp)
+
+    def _along(self, tcp: np.ndarray) -> np.ndarray:
+        """Next setpoint along the current leg, ``depth`` below the seen surface."""
+        if self.phase == "wipe" and self.leg < len(self.waypoints):
+            goal = self.waypoints[self.leg]
+            step = goal[:2] - self.setpoint[:2]
+            if np.linalg.norm(step) < 0.001:
+                self.leg += 1
+            xy = self.setpoint[:2] + np.clip(step, -self.SPEED, self.SPEED)
+        else:
+            xy = self.setpoint[:2]
+        return np.array([*xy, self.waypoints[0][2] - self.depth])
+
+
+EXPERTS = {"insert_plug": InsertPlugExpert, "press_pump": PressPumpExpert, "wipe_board": WipeBoardExpert}
 
 
 def make_expert(task: str, use_force: bool = True) -> Expert:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from .base import Task
 from .insert_plug import InsertPlug
+from .press_pump import PressPump
+from .wipe_board import WipeBoard
 
-TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (InsertPlug,)}
+TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (InsertPlug, PressPump, WipeBoard)}
 
 
 def make_task(name: str, variant: str = "default") -> Task:

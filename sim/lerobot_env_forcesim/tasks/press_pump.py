@@ -1,0 +1,85 @@
+"""``press_pump``: press a spring-loaded pump head through its full stroke, then let it go.
+
+The head sits on a 15 mm slide joint with a spring of random stiffness (300-800 N/m) and a hard
+stop at the end of the stroke; the pump stands at a random height (0-20 mm), which the cameras
+resolve to about +/-5 mm. The end of the stroke cannot be seen, but it can be felt: the force
+stops following the spring and rises at the arm's stiffness. Success: the stroke completed
+(>= 95%), then released (the head back up and the tool off it), never above the force limit.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+
+from ..scene import TABLE_TOP, sub
+from .base import StepView, Task
+
+STROKE = 0.015
+BASE_HEIGHT = 0.05  # m, head top above the table at height offset 0
+HEAD_HALF = 0.005
+
+
+class PressPump(Task):
+    name = "press_pump"
+    instruction = "press the pump head all the way down and release it"
+    max_steps = 200
+    force_limit = 20.0
+
+    @classmethod
+    def variants(cls) -> tuple[str, ...]:
+        return ("default", "high", "occluded")
+
+    def tool(self) -> ET.Element:
+        tool = ET.Element("body", {"name": "tool"})
+        sub(tool, "geom", name="pusher", type="cylinder", size=(0.015, 0.015), pos=(0, 0, 0.015), rgba=(0.2, 0.5, 0.8, 1), mass=0.08)
+        sub(tool, "site", name="tcp", pos=(0, 0, 0.03), size=0.002)
+        return tool
+
+    def objects(self) -> list[ET.Element]:
+        pump = ET.Element("body", {"name": "pump", "pos": f"0.5 0 {TABLE_TOP}", "mocap": "true"})
+        sub(pump, "geom", type="cylinder", size=(0.03, 0.1), pos=(0, 0, -0.1 + BASE_HEIGHT - STROKE - 2 * HEAD_HALF - 0.005),
+            rgba=(0.75, 0.75, 0.78, 1))  # fmt: skip
+        head = sub(pump, "body", name="head", pos=(0, 0, BASE_HEIGHT - HEAD_HALF))
+        sub(head, "joint", name="plunger", type="slide", axis=(0, 0, 1), range=(-STROKE, 0), stiffness=500, damping=3,
+            limited="true", solreflimit=(0.01, 1))  # fmt: skip
+        sub(head, "geom", name="head", type="cylinder", size=(0.022, HEAD_HALF), rgba=(0.85, 0.3, 0.25, 1), mass=0.05)
+        sub(head, "geom", type="cylinder", size=(0.006, 0.02), pos=(0, 0, -0.02), rgba=(0.6, 0.6, 0.6, 1), mass=0.01,
+            contype=0, conaffinity=0)  # fmt: skip
+        objects = [pump]
+        if self.variant == "occluded":
+            occluder = ET.Element("body", {"name": "occluder", "pos": f"0.62 0 {TABLE_TOP + 0.1}"})
+            sub(occluder, "geom", type="box", size=(0.01, 0.12, 0.05), rgba=(0.6, 0.2, 0.2, 1), contype=0, conaffinity=0)
+            objects.append(occluder)
+        return objects
+
+    def reset(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
+        height = rng.uniform(*((0.02, 0.05) if self.variant == "high" else (0.0, 0.02)))
+        self.base = np.array([rng.uniform(0.45, 0.55), rng.uniform(-0.06, 0.06), TABLE_TOP + height])
+        data.mocap_pos[model.body("pump").mocapid[0]] = self.base
+        self.joint = model.joint("plunger")
+        stiffness = rng.uniform(300, 800)
+        model.jnt_stiffness[self.joint.id] = stiffness
+        head_weight = model.body_subtreemass[model.body("head").id] * -model.opt.gravity[2]
+        model.qpos_spring[self.joint.qposadr[0]] = head_weight / stiffness + 0.002  # preloaded against the top stop
+        self.seen_height_error = rng.uniform(-0.005, 0.005)
+        self.pressed = 0.0
+        self.released = False
+
+    def perceived_target(self) -> np.ndarray:
+        """The head's top face centre, as seen."""
+        return self.base + np.array([0.0, 0.0, BASE_HEIGHT + self.seen_height_error])
+
+    def update(self, model: mujoco.MjModel, data: mujoco.MjData, view: StepView) -> None:
+        compression = -float(data.qpos[self.joint.qposadr[0]]) / STROKE
+        self.pressed = max(self.pressed, compression)
+        self.metrics.extra["max_stroke_fraction"] = self.pressed
+        head_top = self.base[2] + BASE_HEIGHT - compression * STROKE
+        off = view.tcp_pos[2] > head_top + 0.005 and view.wrench[2] < 0.5
+        if self.pressed >= 0.95 and compression < 0.1 and off:
+            self.released = True
+
+    def succeeded(self) -> bool:
+        return self.released and not self.failed()
