@@ -73,7 +73,8 @@ class ForceSimEnv(gym.Env):
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, (7,), np.float32),
             "force": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
         })  # fmt: skip
-        self.action_space = gym.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, dtype=np.float32)
+        limit = ACTION_LIMIT.astype(np.float32)
+        self.action_space = gym.spaces.Box(-limit, limit, dtype=np.float32)
         self._wrench = WrenchSensor(self.sensor_model, np.random.default_rng(0))
         self._reading = np.zeros(6, np.float32)
 

@@ -1,0 +1,65 @@
+"""forcesim speed on one core: control steps a second with two cameras, and recorded episodes a minute.
+
+Prints JSON. ``steps_per_s``: ``env.step`` (25 physics steps with the impedance controller, then
+both cameras rendered) while the insert_plug expert works, after a warm-up, at 128 and 224 px.
+``record_episodes_per_min``: `forcesim-record` of each task's expert to a temporary dataset
+(videos encoded), including failed attempts. Run with ``OMP_NUM_THREADS=1``; ``MUJOCO_GL=egl``.
+
+    OMP_NUM_THREADS=1 python benchmarks/sim_speed.py [--steps 300] [--episodes 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from lerobot_env_forcesim.env import ForceSimEnv
+from lerobot_env_forcesim.experts import make_expert
+from lerobot_env_forcesim.record import record
+from lerobot_env_forcesim.tasks import TASKS
+
+
+def steps_per_second(image_size: int, steps: int) -> float:
+    env = ForceSimEnv("insert_plug", image_size=image_size)
+    expert = make_expert("insert_plug")
+    observation, _ = env.reset(seed=0)
+    expert.reset(env, observation)
+    for _ in range(10):
+        observation, *_ = env.step(expert.act(observation))
+    start, done = time.perf_counter(), 0
+    while done < steps:
+        observation, _, terminated, _, _ = env.step(expert.act(observation))
+        done += 1
+        if terminated:
+            observation, _ = env.reset(seed=done)
+            expert.reset(env, observation)
+    rate = steps / (time.perf_counter() - start)
+    env.close()
+    return round(rate, 1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--episodes", type=int, default=3)
+    args = parser.parse_args()
+    report = {
+        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}, 1 thread, MuJoCo offscreen (EGL)",
+        "steps_per_s": {f"{size}px": steps_per_second(size, args.steps) for size in (128, 224)},
+        "record_episodes_per_min": {},
+    }
+    with tempfile.TemporaryDirectory() as folder:
+        for task in sorted(TASKS):
+            start = time.perf_counter()
+            dataset, attempts = record(task, args.episodes, Path(folder) / task, progress=False)
+            minutes = (time.perf_counter() - start) / 60
+            report["record_episodes_per_min"][task] = round(dataset.meta.total_episodes / minutes, 1)
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()

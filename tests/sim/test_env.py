@@ -1,0 +1,78 @@
+"""The gymnasium API: check_env, registered ids, determinism, bad and out-of-range actions, stability."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from lerobot_env_forcesim import gym_id
+from lerobot_env_forcesim.env import ACTION_LIMIT, ForceSimEnv
+from lerobot_env_forcesim.tasks import TASKS
+
+
+def test_gymnasium_check_env(make_env):
+    check_env(make_env("press_pump"), skip_render_check=False)
+
+
+def test_registered_ids_make_the_env_with_a_time_limit():
+    env = gym.make(gym_id("wipe_board"), image_size=64)
+    try:
+        assert env.spec.id == "forcesim/WipeBoard-v0" and env.spec.max_episode_steps == TASKS["wipe_board"].max_steps
+        observation, info = env.reset(seed=0)
+        assert set(observation) == {"pixels", "agent_pos", "force"} and info["is_success"] is False
+        assert env.render().shape == (64, 64, 3)
+    finally:
+        env.close()
+
+
+def rollout(env, seed, actions):
+    observation, _ = env.reset(seed=seed)
+    trace = [observation]
+    for action in actions:
+        observation, *_ = env.step(action)
+        trace.append(observation)
+    return trace
+
+
+def test_reset_with_a_seed_is_deterministic(make_env):
+    env = make_env("insert_plug")
+    actions = np.random.default_rng(0).uniform(-1, 1, (8, 6)) * ACTION_LIMIT
+    first, second = rollout(env, 3, actions), rollout(env, 3, actions)
+    for a, b in zip(first, second, strict=True):
+        assert np.array_equal(a["agent_pos"], b["agent_pos"]) and np.array_equal(a["force"], b["force"])
+        assert np.array_equal(a["pixels"]["front"], b["pixels"]["front"])
+    other = rollout(env, 4, actions[:1])
+    assert not np.array_equal(first[0]["pixels"]["front"], other[0]["pixels"]["front"])
+
+
+def test_bad_actions_raise_and_out_of_range_actions_are_clipped(make_env):
+    env = make_env("insert_plug")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must have shape \(6,\)"):
+        env.step(np.zeros(7))
+    with pytest.raises(ValueError, match="action must be finite"):
+        env.step(np.array([0, 0, np.nan, 0, 0, 0]))
+    big = np.array([1.0, -1.0, 0.5, 2.0, 0, 0])
+    clipped = rollout(env, 1, [np.clip(big, -ACTION_LIMIT, ACTION_LIMIT)])[-1]
+    assert np.array_equal(rollout(env, 1, [big])[-1]["agent_pos"], clipped["agent_pos"])
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_random_episodes_stay_finite_and_stable(make_env, task):
+    env = make_env(task)
+    rng = np.random.default_rng(7)
+    for seed in range(3):
+        env.reset(seed=seed)
+        for _ in range(40):
+            action = rng.uniform(-1, 1, 6) * ACTION_LIMIT + np.array([0, 0, -0.004, 0, 0, 0])  # biased into contact
+            observation, _, terminated, _, info = env.step(action)
+            assert not info["unstable"]
+            assert np.isfinite(observation["agent_pos"]).all() and np.isfinite(observation["force"]).all()
+            if terminated:
+                break
+
+
+def test_variants_are_checked():
+    with pytest.raises(ValueError, match=r"task 'insert_plug' has variants .*got 'wobbly'"):
+        ForceSimEnv("insert_plug", variant="wobbly")
+    with pytest.raises(ValueError, match="unknown task 'stack_cups'"):
+        ForceSimEnv("stack_cups")

@@ -1,0 +1,79 @@
+"""``forcesim-record``: datasets that round-trip through LeRobotDataset, reproducibly, stopping cleanly."""
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot_env_forcesim import record as record_module
+from lerobot_env_forcesim.experts import make_expert
+from lerobot_env_forcesim.record import record
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    root = tmp_path_factory.mktemp("record") / "press"
+    dataset, attempts = record("press_pump", 2, root, seed=5, image_size=64, progress=False)
+    return root, attempts
+
+
+def test_a_recording_round_trips_through_lerobot_dataset(recorded):
+    root, attempts = recorded
+    dataset = LeRobotDataset("local/forcesim_press_pump", root=root)
+    assert dataset.meta.total_episodes == 2 and attempts == 2
+    assert dataset.meta.video_keys == ["observation.images.front", "observation.images.wrist"]
+    assert dataset.meta.features["observation.force"]["names"] == ["fx", "fy", "fz", "tx", "ty", "tz"]
+    frame = dataset[10]
+    assert frame["observation.images.wrist"].shape == (3, 64, 64)
+    assert frame["observation.state"].shape == (7,) and frame["action"].shape == (6,)
+    assert frame["task"] == "press the pump head all the way down and release it"
+    forces = torch.stack([dataset[i]["observation.force"] for i in range(len(dataset))])
+    assert forces[:, 2].max() > 5.0  # the press is in the data
+    assert np.asarray(dataset.meta.stats["observation.force"]["std"]).shape == (6,)
+
+
+def test_the_same_seed_records_the_same_episodes(recorded, tmp_path):
+    root, _ = recorded
+    record("press_pump", 2, tmp_path / "again", seed=5, image_size=64, progress=False)
+    first = LeRobotDataset("a", root=root).hf_dataset.with_format("numpy")
+    second = LeRobotDataset("b", root=tmp_path / "again").hf_dataset.with_format("numpy")
+    for key in ("observation.state", "observation.force", "action"):
+        assert np.array_equal(np.stack(first[key]), np.stack(second[key])), key
+
+
+def test_failed_episodes_are_not_recorded_unless_asked(tmp_path, monkeypatch):
+    monkeypatch.setattr(record_module, "make_expert", lambda task: make_expert(task, use_force=False))
+    dataset, attempts = record("insert_plug", 2, tmp_path / "skip", seed=0, image_size=64, max_attempts=2, progress=False)
+    assert attempts == 2 and dataset.meta.total_episodes == 0
+    dataset, _ = record("insert_plug", 1, tmp_path / "keep", seed=0, image_size=64, keep_failed=True, progress=False)
+    assert dataset.meta.total_episodes == 1
+
+
+def test_bad_requests_are_refused(recorded, tmp_path):
+    with pytest.raises(FileExistsError, match="already exists"):
+        record("press_pump", 1, recorded[0])
+    with pytest.raises(ValueError, match="--episodes must be > 0"):
+        record("press_pump", 0, tmp_path / "none")
+
+
+def test_ctrl_c_leaves_a_valid_dataset_of_the_finished_episodes(tmp_path):
+    root = tmp_path / "stopped"
+    command = [str(Path(sys.executable).parent / "forcesim-record"), "--task", "press_pump", "--episodes", "30",
+               "--root", str(root), "--image-size", "64"]  # fmt: skip
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                               env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip
+    seen = ""
+    while " 2/30 " not in seen and process.poll() is None:  # tqdm's progress: two episodes done
+        seen += process.stderr.read(1)
+    process.send_signal(signal.SIGINT)
+    out, _ = process.communicate(timeout=120)
+    assert process.returncode == 0, out
+    dataset = LeRobotDataset("local/stopped", root=root)
+    assert 2 <= dataset.meta.total_episodes < 30
+    assert len(dataset) == dataset.meta.total_frames
+    assert dataset[len(dataset) - 1]["episode_index"].item() == dataset.meta.total_episodes - 1
