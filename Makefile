@@ -11,13 +11,13 @@ export PYTHONUNBUFFERED := 1
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml integrations/lerobot_pi0/pyproject.toml scripts/find_python.sh
+$(STAMP): pyproject.toml integrations/lerobot_pi0/pyproject.toml sim/pyproject.toml scripts/find_python.sh
 	@if ! $(BIN)/python -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' 2>/dev/null; then \
 		rm -rf $(VENV) && python=$$(scripts/find_python.sh) && echo "creating $(VENV) with $$python" && \
 		$$python -m venv $(VENV); \
 	fi
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_pi0
+	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_pi0 -e sim
 	@touch $@
 
 test: $(STAMP)
@@ -30,6 +30,8 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/cost.py
 	$(BIN)/python benchmarks/lora_size.py
+	$(BIN)/python benchmarks/sim_speed.py
+	$(BIN)/python benchmarks/sim_experts.py --episodes 50
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,63 @@
+"""``--env.type=forcesim``: LeRobot makes the env, maps its keys, and ``lerobot-eval`` runs a policy on it.
+
+The end-to-end test records the press_pump expert, trains a tiny ``pi0_force`` on it for two
+steps with ``lerobot-train``, and evaluates that checkpoint with ``lerobot-eval`` on the simulator.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from lerobot.envs.factory import make_env
+from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
+from lerobot_env_forcesim.record import record
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "integrations" / "lerobot_pi0"))
+from offline_assets import cli_size_args, install_tokenizer  # noqa: E402
+
+BIN = Path(sys.executable).parent
+
+
+def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
+    config = ForceSimEnvConfig(task="wipe_board", image_size=64)
+    features = env_to_policy_features(config)
+    assert set(features) == {"action", "observation.state", "observation.images.front", "observation.images.wrist", "observation.force"}
+    assert features["observation.images.front"].shape == (3, 64, 64)
+    envs = make_env(config, n_envs=1)
+    env = envs["forcesim"][0]
+    try:
+        observation, _ = env.reset(seed=0)
+        batch = preprocess_observation(observation)
+        assert batch["observation.images.wrist"].shape == (1, 3, 64, 64) and batch["observation.images.wrist"].max() <= 1.0
+        assert batch["observation.state"].shape == (1, 7) and batch["observation.force"].shape == (1, 6)
+        assert list(env.call("task_description")) == ["wipe the marks off the board"]
+        assert env.call("_max_episode_steps")[0] == 300
+    finally:
+        env.close()
+
+
+def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path):
+    install_tokenizer()
+    record("press_pump", 2, tmp_path / "data", seed=0, image_size=64, progress=False)
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+    def run(args):
+        done = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+        assert done.returncode == 0, (done.stdout + done.stderr)[-4000:]
+        return done.stdout + done.stderr
+
+    run([str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args(), "--policy.push_to_hub=false",
+         "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={tmp_path / 'data'}", "--batch_size=2",
+         "--steps=2", "--save_freq=2", "--num_workers=0", "--wandb.enable=false", f"--output_dir={tmp_path / 'train'}"])  # fmt: skip
+    checkpoint = tmp_path / "train" / "checkpoints" / "000002" / "pretrained_model"
+    run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=forcesim", "--env.task=press_pump",
+         "--env.image_size=64", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
+         f"--output_dir={tmp_path / 'eval'}"])  # fmt: skip
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1 and info["overall"]["pc_success"] in (0.0, 100.0)
+    videos = list((tmp_path / "eval" / "videos").rglob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+    assert 0.0 <= info["overall"]["avg_sum_reward"] <= 1.0
