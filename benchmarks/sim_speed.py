@@ -1,7 +1,7 @@
 """forcesim speed on one core: control steps a second with two cameras, and recorded episodes a minute.
 
 Prints JSON. ``steps_per_s``: ``env.step`` (25 physics steps with the impedance controller, then
-both cameras rendered) while the insert_plug expert works, after a warm-up, at 128 and 224 px.
+both cameras rendered) while each task's expert works, after a warm-up, at 128 and 224 px.
 ``record_episodes_per_min``: `forcesim-record` of each task's expert to a temporary dataset
 (videos encoded), including failed attempts. Run with ``OMP_NUM_THREADS=1``; ``MUJOCO_GL=egl``.
 
@@ -12,20 +12,23 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
+import os
 import tempfile
 import time
 from pathlib import Path
 
-from lerobot_env_forcesim.env import ForceSimEnv
+from lerobot_env_forcesim.env import ForceSimEnv  # before mujoco: it picks the offscreen GL backend
 from lerobot_env_forcesim.experts import make_expert
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.tasks import TASKS
+import mujoco
+
+from machine import describe
 
 
-def steps_per_second(image_size: int, steps: int) -> float:
-    env = ForceSimEnv("insert_plug", image_size=image_size)
-    expert = make_expert("insert_plug")
+def steps_per_second(task: str, image_size: int, steps: int) -> float:
+    env = ForceSimEnv(task, image_size=image_size)
+    expert = make_expert(task)
     observation, _ = env.reset(seed=0)
     expert.reset(env, observation)
     for _ in range(10):
@@ -48,8 +51,10 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=3)
     args = parser.parse_args()
     report = {
-        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}, 1 thread, MuJoCo offscreen (EGL)",
-        "steps_per_s": {f"{size}px": steps_per_second(size, args.steps) for size in (128, 224)},
+        "machine": {**describe(threads=1), "mujoco": mujoco.__version__, "gl": os.environ["MUJOCO_GL"]},
+        "steps_per_s": {
+            task: {f"{size}px": steps_per_second(task, size, args.steps) for size in (128, 224)} for task in sorted(TASKS)
+        },
         "record_episodes_per_min": {},
     }
     with tempfile.TemporaryDirectory() as folder:

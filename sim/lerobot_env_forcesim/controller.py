@@ -38,28 +38,27 @@ class CartesianImpedance:
         self.dp = 2 * gains.damping_ratio * np.sqrt(self.kp * 2.0)  # ~2 kg effective mass at the tool
         self.dr = 2 * gains.damping_ratio * np.sqrt(self.kr * 0.05)
         self.gains = gains
-        self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
+        self._jac = np.zeros((6, model.nv))  # rows: translational, rotational
         self._quat = np.zeros(4)
+        self._conj = np.zeros(4)
         self._err_quat = np.zeros(4)
         self._rotvec = np.zeros(3)
+        self._regularizer = 1e-4 * np.eye(6)
+        self._eye = np.eye(self.n)
 
     def torques(self, data: mujoco.MjData, target_pos: np.ndarray, target_quat: np.ndarray) -> np.ndarray:
         n = self.n
-        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site)
-        jac = np.vstack([self._jacp[:, :n], self._jacr[:, :n]])  # [6, n]
+        mujoco.mj_jacSite(self.model, data, self._jac[:3], self._jac[3:], self.site)
+        jac = self._jac[:, :n]  # [6, n]
         qd = data.qvel[:n]
         velocity = jac @ qd
-        pos_error = target_pos - data.site_xpos[self.site]
         mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site])
-        conj = self._quat * np.array([1.0, -1.0, -1.0, -1.0])
-        mujoco.mju_mulQuat(self._err_quat, target_quat, conj)
+        mujoco.mju_negQuat(self._conj, self._quat)
+        mujoco.mju_mulQuat(self._err_quat, target_quat, self._conj)
         mujoco.mju_quat2Vel(self._rotvec, self._err_quat, 1.0)
-        wrench = np.concatenate([
-            self.kp * pos_error - self.dp * velocity[:3],
-            self.kr * self._rotvec - self.dr * velocity[3:],
-        ])  # fmt: skip
-        tau = jac.T @ wrench + data.qfrc_bias[:n]
+        wrench = np.empty(6)
+        wrench[:3] = self.kp * (target_pos - data.site_xpos[self.site]) - self.dp * velocity[:3]
+        wrench[3:] = self.kr * self._rotvec - self.dr * velocity[3:]
         posture = self.gains.null_stiffness * (self.q_home - data.qpos[:n]) - self.gains.null_damping * qd
-        projector = np.eye(n) - jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), jac)
-        return tau + projector @ posture
+        projector = self._eye - jac.T @ np.linalg.solve(jac @ jac.T + self._regularizer, jac)
+        return jac.T @ wrench + data.qfrc_bias[:n] + projector @ posture

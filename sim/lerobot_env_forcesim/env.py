@@ -2,7 +2,8 @@
 
 Observation (LeRobot's keys: ``pixels/<camera>`` -> ``observation.images.<camera>``, ``agent_pos`` ->
 ``observation.state``, ``force`` -> ``observation.force``):
-- ``pixels``: ``front`` (fixed, third person) and ``wrist`` cameras, uint8 [S, S, 3];
+- ``pixels``: ``front`` (fixed, third person) and ``wrist`` cameras, uint8 [S, S, 3] (``cameras`` picks
+  which; with none, the key is left out and nothing is rendered);
 - ``agent_pos`` [7]: tool-centre-point position (m) and orientation quaternion (w, x, y, z), world frame;
 - ``force`` [6]: the F/T reading (Fx, Fy, Fz in N; Tx, Ty, Tz in N m) in the sensor frame, averaged
   over the control period, tared at reset, with the `SensorModel`'s noise, drift and saturation.
@@ -17,6 +18,8 @@ running the Cartesian impedance controller.
 """
 
 from __future__ import annotations
+
+import os
 
 import gymnasium as gym
 import mujoco
@@ -33,6 +36,7 @@ WORKSPACE = (np.array([0.25, -0.35, TABLE_TOP]), np.array([0.8, 0.35, 0.7]))
 Q_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 SETTLE_S = 0.3
 CAMERAS = ("front", "wrist")
+BLOW_UP_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 
 
 class ForceSimEnv(gym.Env):
@@ -46,9 +50,12 @@ class ForceSimEnv(gym.Env):
         control_hz: int = 20,
         sensor: SensorModel | None = None,
         render_mode: str | None = "rgb_array",
+        cameras: tuple[str, ...] = CAMERAS,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        if unknown := set(cameras) - set(CAMERAS):
+            raise ValueError(f"cameras must be among {CAMERAS}, got {sorted(unknown)}")
         if 500 % control_hz:
             raise ValueError(f"control_hz must divide the 500 Hz physics rate, got {control_hz}")
         self.task = make_task(task, variant) if isinstance(task, str) else task
@@ -65,14 +72,17 @@ class ForceSimEnv(gym.Env):
         self._ft_site = self.model.site("ft_site").id
         self._ft_adr = self.model.sensor("ft_force").adr[0], self.model.sensor("ft_torque").adr[0]
         self._ctrl_range = self.model.actuator_ctrlrange[:7].copy()
-        self._renderer = mujoco.Renderer(self.model, image_size, image_size)
+        self.cameras = tuple(cameras)
+        self._renderer = self._make_renderer() if self.cameras or render_mode else None
         self.task_description = self.task.instruction
         image = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
-        self.observation_space = gym.spaces.Dict({
-            "pixels": gym.spaces.Dict({camera: image for camera in CAMERAS}),
+        spaces = {
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, (7,), np.float32),
             "force": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
-        })  # fmt: skip
+        }
+        if self.cameras:
+            spaces["pixels"] = gym.spaces.Dict({camera: image for camera in self.cameras})
+        self.observation_space = gym.spaces.Dict(spaces)
         limit = ACTION_LIMIT.astype(np.float32)
         self.action_space = gym.spaces.Box(-limit, limit, dtype=np.float32)
         self._wrench = WrenchSensor(self.sensor_model, np.random.default_rng(0))
@@ -108,7 +118,8 @@ class ForceSimEnv(gym.Env):
         self.target_pos, self.target_quat = target_pos, target_quat
         self._reading = self._wrench.read(mean)
         self.steps += 1
-        unstable = not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
+        blew_up = any(self.data.warning[w].number for w in BLOW_UP_WARNINGS)  # MuJoCo then resets the state
+        unstable = blew_up or not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
         if not unstable:
             tared = mean - self._wrench.tare
             rotation = self.data.site_xmat[self._ft_site].reshape(3, 3)
@@ -153,16 +164,16 @@ class ForceSimEnv(gym.Env):
 
     def _advance(self, target_pos: np.ndarray, target_quat: np.ndarray) -> np.ndarray:
         """One control period towards the setpoint; the mean sensor wrench [6] over it."""
-        start_pos, start_quat = self.target_pos, self.target_quat
+        alpha = np.arange(1, self.substeps + 1)[:, None] / self.substeps  # [substeps, 1]
+        positions = (1 - alpha) * self.target_pos + alpha * target_pos
+        same_hemisphere = np.sign(np.dot(self.target_quat, target_quat) or 1)
+        quats = (1 - alpha) * self.target_quat + alpha * same_hemisphere * target_quat
+        quats /= np.linalg.norm(quats, axis=1, keepdims=True)
         total = np.zeros(6)
         force_adr, torque_adr = self._ft_adr
-        quat = np.zeros(4)
-        for i in range(self.substeps):
-            alpha = (i + 1) / self.substeps
-            quat[:] = (1 - alpha) * start_quat + alpha * target_quat * np.sign(np.dot(start_quat, target_quat) or 1)
-            quat /= np.linalg.norm(quat)
-            torques = self.controller.torques(self.data, (1 - alpha) * start_pos + alpha * target_pos, quat)
-            self.data.ctrl[:7] = np.clip(torques, self._ctrl_range[:, 0], self._ctrl_range[:, 1])
+        low, high = self._ctrl_range[:, 0], self._ctrl_range[:, 1]
+        for position, quat in zip(positions, quats):
+            self.data.ctrl[:7] = np.clip(self.controller.torques(self.data, position, quat), low, high)
             mujoco.mj_step(self.model, self.data)
             total[:3] += self.data.sensordata[force_adr : force_adr + 3]
             total[3:] += self.data.sensordata[torque_adr : torque_adr + 3]
@@ -173,11 +184,22 @@ class ForceSimEnv(gym.Env):
         mujoco.mju_mat2Quat(quat, self.data.site_xmat[site])
         return quat
 
+    def _make_renderer(self) -> mujoco.Renderer:
+        try:
+            return mujoco.Renderer(self.model, self.image_size, self.image_size)
+        except mujoco.FatalError as error:
+            raise RuntimeError(
+                f"MuJoCo could not create an offscreen OpenGL context with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
+                "import lerobot_env_forcesim before mujoco, or set MUJOCO_GL=egl (or osmesa) before `import mujoco`"
+            ) from error
+
     def _render(self, camera: str) -> np.ndarray:
         self._renderer.update_scene(self.data, camera=camera)
         return self._renderer.render()
 
     def _observation(self) -> dict:
         pose = np.concatenate([self.data.site_xpos[self._tcp], self._site_quat(self._tcp)]).astype(np.float32)
-        pixels = {camera: self._render(camera) for camera in CAMERAS}
-        return {"pixels": pixels, "agent_pos": pose, "force": self._reading.copy()}
+        observation = {"agent_pos": pose, "force": self._reading.copy()}
+        if self.cameras:
+            observation["pixels"] = {camera: self._render(camera) for camera in self.cameras}
+        return observation

@@ -15,6 +15,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
 from .gym_ids import NAMESPACE, gym_id
+from .sensor import SensorModel
 
 
 @EnvConfig.register_subclass("forcesim")
@@ -24,6 +25,7 @@ class ForceSimEnvConfig(EnvConfig):
     variant: str = "default"
     fps: int = 20
     image_size: int = 128
+    sensor: SensorModel = field(default_factory=SensorModel)  # --env.sensor.force_noise=0.2 ...
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
         default_factory=lambda: {
@@ -55,4 +57,10 @@ class ForceSimEnvConfig(EnvConfig):
 
     @property
     def gym_kwargs(self) -> dict:
-        return {"variant": self.variant, "image_size": self.image_size, "control_hz": self.fps, "render_mode": "rgb_array"}
+        return {
+            "variant": self.variant,
+            "image_size": self.image_size,
+            "control_hz": self.fps,
+            "sensor": self.sensor,
+            "render_mode": "rgb_array",
+        }

@@ -6,6 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from lerobot_env_forcesim import gym_id
 from lerobot_env_forcesim.env import ACTION_LIMIT, ForceSimEnv
+from lerobot_env_forcesim.stress import DRIVERS, stress_episode
 from lerobot_env_forcesim.tasks import TASKS
 
 
@@ -57,18 +58,36 @@ def test_bad_actions_raise_and_out_of_range_actions_are_clipped(make_env):
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))
-def test_random_episodes_stay_finite_and_stable(make_env, task):
-    env = make_env(task)
-    rng = np.random.default_rng(7)
-    for seed in range(3):
-        env.reset(seed=seed)
-        for _ in range(40):
-            action = rng.uniform(-1, 1, 6) * ACTION_LIMIT + np.array([0, 0, -0.004, 0, 0, 0])  # biased into contact
-            observation, _, terminated, _, info = env.step(action)
-            assert not info["unstable"]
-            assert np.isfinite(observation["agent_pos"]).all() and np.isfinite(observation["force"]).all()
-            if terminated:
-                break
+def test_stress_episodes_stay_finite_and_calm(task):
+    """A few of benchmarks/sim_stability.py's episodes: every driver, a full episode each."""
+    envs = {v: ForceSimEnv(task, variant=v, cameras=(), render_mode=None) for v in TASKS[task].variants()}
+    for seed, driver in enumerate(DRIVERS):
+        result = stress_episode(envs, seed, driver)
+        assert result.driver == driver and result.steps == TASKS[task].max_steps
+        assert not result.unstable and result.solver_warnings == 0
+        assert result.max_joint_speed < 2.6 and result.max_reading_n < 200.0  # Panda's joint speed limit
+
+
+def test_a_blow_up_that_mujoco_resets_is_reported_as_unstable():
+    env = ForceSimEnv("press_pump", cameras=(), render_mode=None)
+    env.reset(seed=0)
+    env.data.qvel[1] = 1e12  # MuJoCo warns and resets the state to finite values
+    observation, _, terminated, _, info = env.step(np.zeros(6))
+    assert np.isfinite(observation["agent_pos"]).all()
+    assert info["unstable"] and terminated and not info["is_success"]
+
+
+def test_cameras_pick_the_rendered_images_and_none_renders_nothing():
+    env = ForceSimEnv("insert_plug", image_size=32, cameras=("wrist",))
+    observation, _ = env.reset(seed=0)
+    assert set(observation["pixels"]) == {"wrist"} and observation["pixels"]["wrist"].shape == (32, 32, 3)
+    env.close()
+    blind = ForceSimEnv("insert_plug", cameras=(), render_mode=None)
+    observation, _ = blind.reset(seed=0)
+    assert set(observation) == {"agent_pos", "force"} and blind.render() is None
+    assert blind.observation_space.contains(observation)
+    with pytest.raises(ValueError, match=r"cameras must be among \('front', 'wrist'\), got \['side'\]"):
+        ForceSimEnv("insert_plug", cameras=("front", "side"))
 
 
 def test_variants_are_checked():

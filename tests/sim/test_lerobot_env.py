@@ -10,10 +10,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import draccus
 from lerobot.envs.factory import make_env
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
 from lerobot_env_forcesim.record import record
+from lerobot_env_forcesim.sensor import SensorModel
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "integrations" / "lerobot_pi0"))
 from offline_assets import cli_size_args, install_tokenizer  # noqa: E402
@@ -22,7 +24,7 @@ BIN = Path(sys.executable).parent
 
 
 def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
-    config = ForceSimEnvConfig(task="wipe_board", image_size=64)
+    config = draccus.parse(ForceSimEnvConfig, args=["--task=wipe_board", "--image_size=64", "--sensor.force_noise=0.2"])
     features = env_to_policy_features(config)
     assert set(features) == {"action", "observation.state", "observation.images.front", "observation.images.wrist", "observation.force"}
     assert features["observation.images.front"].shape == (3, 64, 64)
@@ -35,6 +37,7 @@ def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
         assert batch["observation.state"].shape == (1, 7) and batch["observation.force"].shape == (1, 6)
         assert list(env.call("task_description")) == ["wipe the marks off the board"]
         assert env.call("_max_episode_steps")[0] == 300
+        assert env.call("sensor_model")[0] == SensorModel(force_noise=0.2)
     finally:
         env.close()
 

@@ -1,0 +1,22 @@
+"""What the benchmarks ran on, for their JSON reports."""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (Linux), else ``platform.processor()``."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def describe(threads: int) -> dict:
+    """CPU model, cores on the machine and the threads the benchmark used."""
+    return {"cpu": cpu_model(), "cores": os.cpu_count(), "threads": threads, "python": platform.python_version()}
