@@ -5,7 +5,10 @@
 ``e_p`` / ``e_r`` are the position and rotation-vector errors to the setpoint, ``bias`` is MuJoCo's
 gravity + Coriolis force, and ``N`` projects a posture term into the Jacobian's null space, so
 the tool behaves like a spring-damper in Cartesian space: pressing 1 cm into a surface gives
-``K_p`` x 1 cm of force, which is what makes contact forces gentle and readable.
+``K_p`` x 1 cm of force, which is what makes contact forces gentle and readable. The errors are
+clipped to ``max_position_error`` / ``max_rotation_error``, which bounds the force a setpoint driven
+deep into an obstacle can build up (as a real arm's controller bounds its wrench), so that slipping
+off an edge cannot fling the arm.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ class ImpedanceGains:
     damping_ratio: float = 1.0
     null_stiffness: float = 10.0
     null_damping: float = 2.0
+    max_position_error: float = 0.03  # m: at most 60 N sideways, 45 N vertically
+    max_rotation_error: float = 0.3  # rad: at most 18 N m
 
 
 class CartesianImpedance:
@@ -57,8 +62,14 @@ class CartesianImpedance:
         mujoco.mju_mulQuat(self._err_quat, target_quat, self._conj)
         mujoco.mju_quat2Vel(self._rotvec, self._err_quat, 1.0)
         wrench = np.empty(6)
-        wrench[:3] = self.kp * (target_pos - data.site_xpos[self.site]) - self.dp * velocity[:3]
-        wrench[3:] = self.kr * self._rotvec - self.dr * velocity[3:]
+        wrench[:3] = self.kp * clip_norm(target_pos - data.site_xpos[self.site], self.gains.max_position_error) - self.dp * velocity[:3]
+        wrench[3:] = self.kr * clip_norm(self._rotvec, self.gains.max_rotation_error) - self.dr * velocity[3:]
         posture = self.gains.null_stiffness * (self.q_home - data.qpos[:n]) - self.gains.null_damping * qd
         projector = self._eye - jac.T @ np.linalg.solve(jac @ jac.T + self._regularizer, jac)
         return jac.T @ wrench + data.qfrc_bias[:n] + projector @ posture
+
+
+def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
+    """``vector`` scaled down to norm ``limit`` if it is longer."""
+    norm = np.linalg.norm(vector)
+    return vector * (limit / norm) if norm > limit else vector

@@ -10,8 +10,10 @@ Observation (LeRobot's keys: ``pixels/<camera>`` -> ``observation.images.<camera
 
 Action [6]: a delta tool pose per control step, ``(dx, dy, dz)`` in m and a rotation vector
 ``(rx, ry, rz)`` in rad, both in the world frame. Each component is clipped to ``ACTION_LIMIT``
-(1 cm, 0.05 rad); the resulting position setpoint is clipped to ``WORKSPACE``. A NaN, an inf or a
-wrong shape raises ValueError. The tools are rigid, so there is no gripper command.
+(1 cm, 0.05 rad); the resulting position setpoint is clipped to ``WORKSPACE`` and the orientation
+setpoint to at most ``ROTATION_LIMIT`` (0.5 rad) away from the tool's orientation at reset (pointing
+down), which keeps the arm clear of its joint limits. A NaN, an inf or a wrong shape raises
+ValueError. The tools are rigid, so there is no gripper command.
 
 Control: ``control_hz`` (20) setpoints a second, interpolated over the 2 ms physics steps, each
 running the Cartesian impedance controller.
@@ -33,6 +35,7 @@ from .tasks.base import StepView, Task
 
 ACTION_LIMIT = np.array([0.01, 0.01, 0.01, 0.05, 0.05, 0.05])
 WORKSPACE = (np.array([0.25, -0.35, TABLE_TOP]), np.array([0.8, 0.35, 0.7]))
+ROTATION_LIMIT = 0.5  # rad, how far the orientation setpoint may turn away from the reset orientation
 Q_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 SETTLE_S = 0.3
 CAMERAS = ("front", "wrist")
@@ -98,6 +101,7 @@ class ForceSimEnv(gym.Env):
         mujoco.mj_forward(self.model, self.data)
         self.target_pos = self.data.site_xpos[self._tcp].copy()
         self.target_quat = self._site_quat(self._tcp)
+        self._reset_quat = self.target_quat.copy()
         settle = round(SETTLE_S * self.control_hz)
         for _ in range(settle):
             mean = self._advance(self.target_pos, self.target_quat)
@@ -114,6 +118,7 @@ class ForceSimEnv(gym.Env):
         mujoco.mju_axisAngle2Quat(turn, action[3:] / (np.linalg.norm(action[3:]) or 1.0), np.linalg.norm(action[3:]))
         target_quat = np.zeros(4)
         mujoco.mju_mulQuat(target_quat, turn, self.target_quat)
+        target_quat = self._within_rotation_limit(target_quat)
         mean = self._advance(target_pos, target_quat)
         self.target_pos, self.target_quat = target_pos, target_quat
         self._reading = self._wrench.read(mean)
@@ -161,6 +166,20 @@ class ForceSimEnv(gym.Env):
         if not np.isfinite(array).all():
             raise ValueError(f"action must be finite, got {array.tolist()}")
         return np.clip(array, -ACTION_LIMIT, ACTION_LIMIT)
+
+    def _within_rotation_limit(self, quat: np.ndarray) -> np.ndarray:
+        """``quat``, or the orientation ROTATION_LIMIT away from the reset one along the same rotation axis."""
+        offset, conj, rotvec = np.zeros(4), np.zeros(4), np.zeros(3)
+        mujoco.mju_negQuat(conj, self._reset_quat)
+        mujoco.mju_mulQuat(offset, quat, conj)
+        mujoco.mju_quat2Vel(rotvec, offset, 1.0)
+        angle = np.linalg.norm(rotvec)
+        if angle <= ROTATION_LIMIT:
+            return quat
+        mujoco.mju_axisAngle2Quat(offset, rotvec / angle, ROTATION_LIMIT)
+        clipped = np.zeros(4)
+        mujoco.mju_mulQuat(clipped, offset, self._reset_quat)
+        return clipped
 
     def _advance(self, target_pos: np.ndarray, target_quat: np.ndarray) -> np.ndarray:
         """One control period towards the setpoint; the mean sensor wrench [6] over it."""

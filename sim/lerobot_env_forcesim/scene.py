@@ -24,6 +24,13 @@ def sub(parent: ET.Element, tag: str, **attributes) -> ET.Element:
     return ET.SubElement(parent, tag, text)
 
 
+def occluder(center_z: float, half_height: float) -> ET.Element:
+    """A visual-only panel between the front camera and the objects (the "occluded" variants)."""
+    body = ET.Element("body", {"name": "occluder", "pos": f"0.62 0 {center_z}"})
+    sub(body, "geom", type="box", size=(0.01, 0.12, half_height), rgba=(0.6, 0.2, 0.2, 1), contype=0, conaffinity=0)
+    return body
+
+
 def build_model(tool: ET.Element, objects: list[ET.Element], image_size: int, extra_assets: list[ET.Element] = ()) -> mujoco.MjModel:
     """Compile the scene with ``tool`` (a ``<body name="tool">`` whose site ``tcp`` is its tip) and ``objects``."""
     sensor = ET.Element("body", {"name": "ft_sensor"})

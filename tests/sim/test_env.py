@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from lerobot_env_forcesim import gym_id
-from lerobot_env_forcesim.env import ACTION_LIMIT, ForceSimEnv
+from lerobot_env_forcesim.env import ACTION_LIMIT, ROTATION_LIMIT, ForceSimEnv
 from lerobot_env_forcesim.stress import DRIVERS, stress_episode
 from lerobot_env_forcesim.tasks import TASKS
 
@@ -55,6 +55,21 @@ def test_bad_actions_raise_and_out_of_range_actions_are_clipped(make_env):
     big = np.array([1.0, -1.0, 0.5, 2.0, 0, 0])
     clipped = rollout(env, 1, [np.clip(big, -ACTION_LIMIT, ACTION_LIMIT)])[-1]
     assert np.array_equal(rollout(env, 1, [big])[-1]["agent_pos"], clipped["agent_pos"])
+
+
+def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
+    return 2 * np.arccos(min(1.0, abs(float(np.dot(a, b)))))
+
+
+def test_the_orientation_setpoint_turns_at_most_the_rotation_limit(make_env):
+    env = make_env("press_pump")
+    env.reset(seed=0)
+    start = env.target_quat.copy()
+    for _ in range(20):  # 1 rad asked for about x
+        observation, *_ = env.step(np.array([0, 0, 0, 0.05, 0, 0]))
+    assert rotation_angle(env.target_quat, start) == pytest.approx(ROTATION_LIMIT, abs=1e-6)
+    tool = observation["agent_pos"][3:] / np.linalg.norm(observation["agent_pos"][3:])
+    assert rotation_angle(tool, env.target_quat) < 0.05
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))

@@ -24,6 +24,12 @@ def test_a_static_press_reads_the_commanded_force():
         np.testing.assert_allclose(observation["force"][2], 1500.0 * depth, rtol=0.03)
         # sideways: only the friction holding the pad against a sub-millimetre lateral setpoint error
         assert np.abs(observation["force"][:2]).max() < 1.0 and np.abs(observation["force"][3:]).max() < 0.1
+        for _ in range(15):  # far deeper: the controller's error clip bounds the spring force
+            observation, *_ = env.step(np.r_[0, 0, -0.004, 0, 0, 0])
+        for _ in range(20):
+            observation, *_ = env.step(np.zeros(6))
+        assert observation["agent_pos"][2] - env.target_pos[2] > 0.035
+        np.testing.assert_allclose(observation["force"][2], 1500.0 * 0.03, rtol=0.03)
     finally:
         env.close()
 

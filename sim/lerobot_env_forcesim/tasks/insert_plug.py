@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-from ..scene import TABLE_TOP, sub
+from ..scene import TABLE_TOP, occluder, sub
 from .base import StepView, Task
 
 PLUG_RADIUS = 0.010
@@ -79,9 +79,7 @@ class InsertPlug(Task):
             rgba=(0.05, 0.05, 0.05, 1), contype=0, conaffinity=0, group=1)  # fmt: skip
         objects = [socket]
         if self.variant == "occluded":
-            occluder = ET.Element("body", {"name": "occluder", "pos": f"0.62 0 {TABLE_TOP + 0.12}"})
-            sub(occluder, "geom", type="box", size=(0.01, 0.12, 0.06), rgba=(0.6, 0.2, 0.2, 1), contype=0, conaffinity=0)
-            objects.append(occluder)
+            objects.append(occluder(TABLE_TOP + 0.12, 0.06))
         return objects
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:

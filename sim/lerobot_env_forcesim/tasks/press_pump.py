@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-from ..scene import TABLE_TOP, sub
+from ..scene import TABLE_TOP, occluder, sub
 from .base import StepView, Task
 
 STROKE = 0.015
@@ -50,9 +50,7 @@ class PressPump(Task):
             contype=0, conaffinity=0)  # fmt: skip
         objects = [pump]
         if self.variant == "occluded":
-            occluder = ET.Element("body", {"name": "occluder", "pos": f"0.62 0 {TABLE_TOP + 0.1}"})
-            sub(occluder, "geom", type="box", size=(0.01, 0.12, 0.05), rgba=(0.6, 0.2, 0.2, 1), contype=0, conaffinity=0)
-            objects.append(occluder)
+            objects.append(occluder(TABLE_TOP + 0.1, 0.05))
         return objects
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
