@@ -1,6 +1,6 @@
 # Two commands on a fresh machine: `make demo` and `make test`. Each creates .venv with a
 # Python 3.12 interpreter it finds itself (override: PYTHON=/path/to/python3.12) and installs the
-# project, its LeRobot integration and the test tools editable; the second run reuses them.
+# project, its LeRobot integration, the simulator and the test tools editable; the second run reuses them.
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed

@@ -5,7 +5,7 @@ both cameras rendered) while each task's expert works, after a warm-up, at 128 a
 ``record_episodes_per_min``: `forcesim-record` of each task's expert to a temporary dataset
 (videos encoded), including failed attempts. Run with ``OMP_NUM_THREADS=1``; ``MUJOCO_GL=egl``.
 
-    OMP_NUM_THREADS=1 python benchmarks/sim_speed.py [--steps 300] [--episodes 3]
+    OMP_NUM_THREADS=1 python benchmarks/sim_speed.py [--steps 600] [--episodes 3]
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def steps_per_second(task: str, image_size: int, steps: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--episodes", type=int, default=3)
     args = parser.parse_args()
     report = {
