@@ -2,8 +2,9 @@
 
 Prints JSON. ``steps_per_s``: ``env.step`` (25 physics steps with the impedance controller, then
 both cameras rendered) while each task's expert works, after a warm-up, at 128 and 224 px.
-``record_episodes_per_min``: `forcesim-record` of each task's expert to a temporary dataset
-(videos encoded), including failed attempts. Run with ``OMP_NUM_THREADS=1``; ``MUJOCO_GL=egl``.
+``render_ms_two_cameras``: rendering alone (the insert_plug scene). ``record_episodes_per_min``:
+`forcesim-record` of each task's expert to a temporary dataset (videos encoded), including failed
+attempts. Run with ``OMP_NUM_THREADS=1``; ``MUJOCO_GL=egl``.
 
     OMP_NUM_THREADS=1 python benchmarks/sim_speed.py [--steps 600] [--episodes 3]
 """
@@ -17,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from lerobot_env_forcesim.env import ForceSimEnv  # before mujoco: it picks the offscreen GL backend
+from lerobot_env_forcesim.env import CAMERAS, ForceSimEnv  # before mujoco: it picks the offscreen GL backend
 from lerobot_env_forcesim.experts import make_expert
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.tasks import TASKS
@@ -45,6 +46,22 @@ def steps_per_second(task: str, image_size: int, steps: int) -> float:
     return round(rate, 1)
 
 
+def render_ms(image_size: int, repeats: int = 200) -> float:
+    """Milliseconds to render both cameras of the insert_plug scene (the Panda, the socket)."""
+    env = ForceSimEnv("insert_plug", image_size=image_size)
+    env.reset(seed=0)
+    renderer = mujoco.Renderer(env.model, image_size, image_size)
+    start = time.perf_counter()
+    for _ in range(repeats):
+        for camera in CAMERAS:
+            renderer.update_scene(env.data, camera=camera)
+            renderer.render()
+    elapsed = (time.perf_counter() - start) / repeats
+    renderer.close()
+    env.close()
+    return round(elapsed * 1000, 2)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=600)
@@ -55,6 +72,7 @@ def main() -> None:
         "steps_per_s": {
             task: {f"{size}px": steps_per_second(task, size, args.steps) for size in (128, 224)} for task in sorted(TASKS)
         },
+        "render_ms_two_cameras": {f"{size}px": render_ms(size) for size in (128, 224)},
         "record_episodes_per_min": {},
     }
     with tempfile.TemporaryDirectory() as folder:
