@@ -35,7 +35,7 @@ from lerobot.policies.pi0.modeling_pi0 import PI0Policy
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
 from torch.utils.flop_counter import FlopCounterMode
 
-from force_adapter import FVLMoE, ForceAdapterConfig, wrap_policy
+from force_adapter import ForceAdapterConfig, FVLMoE, wrap_policy
 from force_adapter.moe import MoEOutput, SparseMoE
 
 STATE_DIM = ACTION_DIM = 7
@@ -95,7 +95,7 @@ def flops(fn: Callable[[], object]) -> int:
 
 
 def model_inputs(policy: PI0Policy, batch: dict) -> tuple:
-    images, img_masks = policy._preprocess_images(batch)  # noqa: SLF001
+    images, img_masks = policy._preprocess_images(batch)
     tokens, masks = batch["observation.language.tokens"], batch["observation.language.attention_mask"]
     return images, img_masks, tokens, masks, policy.prepare_state(batch)
 
@@ -111,7 +111,9 @@ def chunk_and_train_flops(policy: PI0Policy, batch: dict) -> tuple[int, int]:
     with context:
         chunk = flops(lambda: policy.model.sample_actions(images, img_masks, tokens, masks, state))
         train = flops(
-            lambda: policy.model.forward(images, img_masks, tokens, masks, state, actions, noise, time_).mean().backward()
+            lambda: (
+                policy.model.forward(images, img_masks, tokens, masks, state, actions, noise, time_).mean().backward()
+            )
         )
     return chunk, train
 
@@ -129,7 +131,11 @@ def full_size() -> dict:
         wrapped.model.force_adapter_config = replace(wrapped.force_adapter_config, vlm_gradient=True)
         _, train_vlm_gradient = chunk_and_train_flops(wrapped, batch)
         prefix_tokens = 3 * 256 + config.tokenizer_max_length
-        vl, valid, force = torch.randn(1, prefix_tokens, 2048), torch.ones(1, prefix_tokens, dtype=torch.bool), torch.randn(1, 6)
+        vl, valid, force = (
+            torch.randn(1, prefix_tokens, 2048),
+            torch.ones(1, prefix_tokens, dtype=torch.bool),
+            torch.randn(1, 6),
+        )
         once = flops(lambda: adapter(vl, valid, force))
         adapter_train = flops(lambda: adapter(vl, valid, force).guidance.sum().backward())
         # The released code: the block over every token (horizon = all of them), at every denoising step.

@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 
-from lerobot_env_forcesim.env import ForceSimEnv  # before mujoco: it picks the offscreen GL backend
+import numpy as np
+from lerobot_env_forcesim import backend
+from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.experts import make_expert, run_episode
 from lerobot_env_forcesim.tasks import TASKS
-import mujoco
-import numpy as np
-
 from machine import describe
 
 
@@ -52,7 +50,7 @@ def main() -> None:
     start = time.time()
     report = {
         "setup": f"seeds 0..{args.episodes - 1}, variant {args.variant}, {args.image_size} px cameras, default SensorModel",
-        "machine": {**describe(threads=1), "mujoco": mujoco.__version__, "gl": os.environ["MUJOCO_GL"]},
+        "machine": {**describe(threads=1), **backend()},
         "tasks": {task: evaluate(task, args.variant, args.episodes, args.image_size) for task in args.tasks},
     }
     report["wall_s"] = round(time.time() - start, 1)

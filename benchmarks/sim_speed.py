@@ -13,17 +13,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import tempfile
 import time
 from pathlib import Path
 
-from lerobot_env_forcesim.env import CAMERAS, ForceSimEnv  # before mujoco: it picks the offscreen GL backend
+from lerobot_env_forcesim import backend
+from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.experts import make_expert
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.tasks import TASKS
-import mujoco
-
 from machine import describe
 
 
@@ -50,14 +48,10 @@ def render_ms(image_size: int, repeats: int = 200) -> float:
     """Milliseconds to render both cameras of the insert_plug scene (the Panda, the socket)."""
     env = ForceSimEnv("insert_plug", image_size=image_size)
     env.reset(seed=0)
-    renderer = mujoco.Renderer(env.model, image_size, image_size)
     start = time.perf_counter()
     for _ in range(repeats):
-        for camera in CAMERAS:
-            renderer.update_scene(env.data, camera=camera)
-            renderer.render()
+        env.render_cameras()
     elapsed = (time.perf_counter() - start) / repeats
-    renderer.close()
     env.close()
     return round(elapsed * 1000, 2)
 
@@ -68,9 +62,10 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=3)
     args = parser.parse_args()
     report = {
-        "machine": {**describe(threads=1), "mujoco": mujoco.__version__, "gl": os.environ["MUJOCO_GL"]},
+        "machine": {**describe(threads=1), **backend()},
         "steps_per_s": {
-            task: {f"{size}px": steps_per_second(task, size, args.steps) for size in (128, 224)} for task in sorted(TASKS)
+            task: {f"{size}px": steps_per_second(task, size, args.steps) for size in (128, 224)}
+            for task in sorted(TASKS)
         },
         "render_ms_two_cameras": {f"{size}px": render_ms(size) for size in (128, 224)},
         "record_episodes_per_min": {},
@@ -78,7 +73,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for task in sorted(TASKS):
             start = time.perf_counter()
-            dataset, attempts = record(task, args.episodes, Path(folder) / task, progress=False)
+            dataset, _ = record(task, args.episodes, Path(folder) / task, progress=False)
             minutes = (time.perf_counter() - start) / 60
             report["record_episodes_per_min"][task] = round(dataset.meta.total_episodes / minutes, 1)
     print(json.dumps(report, indent=2))

@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 
-from lerobot_env_forcesim.env import ForceSimEnv  # before mujoco: it picks the offscreen GL backend
+from lerobot_env_forcesim import backend
+from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.stress import stress_episode
 from lerobot_env_forcesim.tasks import TASKS
-import mujoco
-
 from machine import describe
 
 
@@ -57,7 +55,7 @@ def main() -> None:
     for (task, _), results in zip(chunks, outputs):
         by_task[task] += results
     report = {
-        "machine": {**describe(threads=args.workers), "mujoco": mujoco.__version__},
+        "machine": {**describe(threads=args.workers), **backend()},
         "tasks": {task: summarize(results) for task, results in by_task.items()},
         "wall_s": round(time.time() - start, 1),
     }

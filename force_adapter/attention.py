@@ -23,7 +23,11 @@ class MaskedAttention(nn.Module):
 
     def forward(self, queries: Tensor, context: Tensor, context_valid: Tensor) -> Tensor:
         """``context_valid`` [b, n] (bool): False marks padding, excluded as a key."""
-        q, k, v = self._heads(self.q_proj(queries)), self._heads(self.k_proj(context)), self._heads(self.v_proj(context))
+        q, k, v = (
+            self._heads(self.q_proj(queries)),
+            self._heads(self.k_proj(context)),
+            self._heads(self.v_proj(context)),
+        )
         out = F.scaled_dot_product_attention(q, k, v, attn_mask=context_valid[:, None, None, :])  # [b, h, q, c]
         return self.o_proj(out.transpose(1, 2).flatten(2))
 

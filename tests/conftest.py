@@ -8,6 +8,6 @@ os.environ.setdefault("HF_HUB_CACHE", tempfile.mkdtemp(prefix="force-adapter-hub
 os.environ.setdefault("HF_LEROBOT_HOME", tempfile.mkdtemp(prefix="force-adapter-lerobot-"))
 os.environ.setdefault("WANDB_MODE", "disabled")
 
-import torch  # noqa: E402
+import torch
 
 torch.set_num_threads(1)  # 2-core machines: torch's default threading oversubscribes

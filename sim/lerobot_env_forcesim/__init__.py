@@ -9,13 +9,21 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
 
-from .gym_ids import gym_id, register_envs  # noqa: E402
+from .gym_ids import gym_id, register_envs
 
 register_envs()
 
 try:
-    from .lerobot_config import ForceSimEnvConfig  # noqa: E402,F401
+    from .lerobot_config import ForceSimEnvConfig  # noqa: F401  (registers --env.type=forcesim)
 except ImportError:  # LeRobot is optional for the simulator itself
     pass
 
-__all__ = ["gym_id", "register_envs"]
+
+def backend() -> dict[str, str]:
+    """The MuJoCo version and the OpenGL backend in use, for benchmark reports."""
+    import mujoco
+
+    return {"mujoco": mujoco.__version__, "gl": os.environ["MUJOCO_GL"]}
+
+
+__all__ = ["backend", "gym_id", "register_envs"]

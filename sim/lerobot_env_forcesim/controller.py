@@ -33,7 +33,9 @@ class ImpedanceGains:
 class CartesianImpedance:
     """Torques for the arm's first ``n`` joints that pull site ``site`` towards a pose setpoint."""
 
-    def __init__(self, model: mujoco.MjModel, site: str, q_home: np.ndarray, gains: ImpedanceGains = ImpedanceGains()) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, site: str, q_home: np.ndarray, gains: ImpedanceGains = ImpedanceGains()
+    ) -> None:
         self.model = model
         self.site = model.site(site).id
         self.n = len(q_home)
@@ -62,7 +64,10 @@ class CartesianImpedance:
         mujoco.mju_mulQuat(self._err_quat, target_quat, self._conj)
         mujoco.mju_quat2Vel(self._rotvec, self._err_quat, 1.0)
         wrench = np.empty(6)
-        wrench[:3] = self.kp * clip_norm(target_pos - data.site_xpos[self.site], self.gains.max_position_error) - self.dp * velocity[:3]
+        wrench[:3] = (
+            self.kp * clip_norm(target_pos - data.site_xpos[self.site], self.gains.max_position_error)
+            - self.dp * velocity[:3]
+        )
         wrench[3:] = self.kr * clip_norm(self._rotvec, self.gains.max_rotation_error) - self.dr * velocity[3:]
         posture = self.gains.null_stiffness * (self.q_home - data.qpos[:n]) - self.gains.null_damping * qd
         projector = self._eye - jac.T @ np.linalg.solve(jac @ jac.T + self._regularizer, jac)

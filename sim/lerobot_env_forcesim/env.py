@@ -39,7 +39,11 @@ ROTATION_LIMIT = 0.5  # rad, how far the orientation setpoint may turn away from
 Q_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 SETTLE_S = 0.3
 CAMERAS = ("front", "wrist")
-BLOW_UP_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+BLOW_UP_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
 
 
 class ForceSimEnv(gym.Env):
@@ -141,6 +145,10 @@ class ForceSimEnv(gym.Env):
             return None
         return self._render("front")
 
+    def render_cameras(self) -> dict[str, np.ndarray]:
+        """The ``cameras``' images now, camera -> uint8 [S, S, 3] (the observation's ``pixels``)."""
+        return {camera: self._render(camera) for camera in self.cameras}
+
     def close(self) -> None:
         if getattr(self, "_renderer", None) is not None:
             self._renderer.close()
@@ -220,5 +228,5 @@ class ForceSimEnv(gym.Env):
         pose = np.concatenate([self.data.site_xpos[self._tcp], self._site_quat(self._tcp)]).astype(np.float32)
         observation = {"agent_pos": pose, "force": self._reading.copy()}
         if self.cameras:
-            observation["pixels"] = {camera: self._render(camera) for camera in self.cameras}
+            observation["pixels"] = self.render_cameras()
         return observation

@@ -28,7 +28,10 @@ class Expert:
         self.steps_in_phase = 0
 
     def act(self, observation: dict) -> np.ndarray:
-        desired = self.plan(np.asarray(observation["agent_pos"][:3], dtype=np.float64), np.asarray(observation["force"], dtype=np.float64))
+        desired = self.plan(
+            np.asarray(observation["agent_pos"][:3], dtype=np.float64),
+            np.asarray(observation["force"], dtype=np.float64),
+        )
         delta = np.clip(desired - self.setpoint, -ACTION_LIMIT[:3], ACTION_LIMIT[:3])
         self.setpoint = np.clip(self.setpoint + delta, *WORKSPACE)
         self.steps_in_phase += 1

@@ -30,7 +30,11 @@ ACTION_NAMES = ["dx", "dy", "dz", "rx", "ry", "rz"]
 
 
 def dataset_features(image_size: int, use_videos: bool = True) -> dict:
-    image = {"dtype": "video" if use_videos else "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]}
+    image = {
+        "dtype": "video" if use_videos else "image",
+        "shape": (image_size, image_size, 3),
+        "names": ["height", "width", "channels"],
+    }
     return {
         **{f"observation.images.{camera}": image for camera in CAMERAS},
         "observation.state": {"dtype": "float32", "shape": (7,), "names": STATE_NAMES},

@@ -31,7 +31,9 @@ def occluder(center_z: float, half_height: float) -> ET.Element:
     return body
 
 
-def build_model(tool: ET.Element, objects: list[ET.Element], image_size: int, extra_assets: list[ET.Element] = ()) -> mujoco.MjModel:
+def build_model(
+    tool: ET.Element, objects: list[ET.Element], image_size: int, extra_assets: list[ET.Element] = ()
+) -> mujoco.MjModel:
     """Compile the scene with ``tool`` (a ``<body name="tool">`` whose site ``tcp`` is its tip) and ``objects``."""
     sensor = ET.Element("body", {"name": "ft_sensor"})
     sub(sensor, "site", name="ft_site", size=0.005)
@@ -50,7 +52,17 @@ def build_model(tool: ET.Element, objects: list[ET.Element], image_size: int, ex
     sub(visual, "headlight", ambient=(0.45, 0.45, 0.45), diffuse=(0.6, 0.6, 0.6), specular=(0.1, 0.1, 0.1))
     root.insert(1, visual)
     asset = root.find("asset")
-    sub(asset, "texture", name="grid", type="2d", builtin="checker", width=256, height=256, rgb1=(0.2, 0.25, 0.3), rgb2=(0.3, 0.35, 0.4))
+    sub(
+        asset,
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        width=256,
+        height=256,
+        rgb1=(0.2, 0.25, 0.3),
+        rgb2=(0.3, 0.35, 0.4),
+    )
     sub(asset, "material", name="grid", texture="grid", texrepeat=(4, 4))
     for element in extra_assets:
         asset.append(element)

@@ -8,7 +8,10 @@ HOST = HostSpec(vlm_width=2048, expert_width=1024, chunk_size=50, state_dim=7, m
 def test_defaults_follow_the_paper():
     cfg = ForceAdapterConfig()
     assert (cfg.force_key, cfg.force_dim, cfg.fusion, cfg.injection) == (
-        "observation.force", 6, "fvlmoe", "suffix_embeddings"
+        "observation.force",
+        6,
+        "fvlmoe",
+        "suffix_embeddings",
     )
     assert (cfg.num_heads, cfg.mlp_ratio, cfg.num_experts, cfg.top_k) == (8, 1.0, 4, 1)
     assert (cfg.load_balance_coef, cfg.router_z_loss_coef, cfg.router_jitter) == (0.0, 0.0, 0.0)

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from force_adapter import FVLMoE, ForceAdapterConfig
+from force_adapter import ForceAdapterConfig, FVLMoE
 from force_adapter.fvlmoe import guidance_window
 
 

@@ -18,7 +18,7 @@ from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.sensor import SensorModel
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "integrations" / "lerobot_pi0"))
-from offline_assets import cli_size_args, install_tokenizer  # noqa: E402
+from offline_assets import cli_size_args, install_tokenizer
 
 BIN = Path(sys.executable).parent
 
@@ -26,14 +26,22 @@ BIN = Path(sys.executable).parent
 def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
     config = draccus.parse(ForceSimEnvConfig, args=["--task=wipe_board", "--image_size=64", "--sensor.force_noise=0.2"])
     features = env_to_policy_features(config)
-    assert set(features) == {"action", "observation.state", "observation.images.front", "observation.images.wrist", "observation.force"}
+    assert set(features) == {
+        "action",
+        "observation.state",
+        "observation.images.front",
+        "observation.images.wrist",
+        "observation.force",
+    }
     assert features["observation.images.front"].shape == (3, 64, 64)
     envs = make_env(config, n_envs=1)
     env = envs["forcesim"][0]
     try:
         observation, _ = env.reset(seed=0)
         batch = preprocess_observation(observation)
-        assert batch["observation.images.wrist"].shape == (1, 3, 64, 64) and batch["observation.images.wrist"].max() <= 1.0
+        assert (
+            batch["observation.images.wrist"].shape == (1, 3, 64, 64) and batch["observation.images.wrist"].max() <= 1.0
+        )
         assert batch["observation.state"].shape == (1, 7) and batch["observation.force"].shape == (1, 6)
         assert list(env.call("task_description")) == ["wipe the marks off the board"]
         assert env.call("_max_episode_steps")[0] == 300
@@ -48,7 +56,7 @@ def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
 
     def run(args):
-        done = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+        done = subprocess.run(args, check=False, env=env, capture_output=True, text=True, timeout=600, cwd=tmp_path)
         assert done.returncode == 0, (done.stdout + done.stderr)[-4000:]
         return done.stdout + done.stderr
 

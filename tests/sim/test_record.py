@@ -18,7 +18,7 @@ from lerobot_env_forcesim.record import record
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     root = tmp_path_factory.mktemp("record") / "press"
-    dataset, attempts = record("press_pump", 2, root, seed=5, image_size=64, progress=False)
+    _, attempts = record("press_pump", 2, root, seed=5, image_size=64, progress=False)
     return root, attempts
 
 
@@ -48,7 +48,9 @@ def test_the_same_seed_records_the_same_episodes(recorded, tmp_path):
 
 def test_failed_episodes_are_not_recorded_unless_asked(tmp_path, monkeypatch):
     monkeypatch.setattr(record_module, "make_expert", lambda task: make_expert(task, use_force=False))
-    dataset, attempts = record("insert_plug", 2, tmp_path / "skip", seed=0, image_size=64, max_attempts=2, progress=False)
+    dataset, attempts = record(
+        "insert_plug", 2, tmp_path / "skip", seed=0, image_size=64, max_attempts=2, progress=False
+    )
     assert attempts == 2 and dataset.meta.total_episodes == 0
     dataset, _ = record("insert_plug", 1, tmp_path / "keep", seed=0, image_size=64, keep_failed=True, progress=False)
     assert dataset.meta.total_episodes == 1

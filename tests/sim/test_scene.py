@@ -27,7 +27,9 @@ def test_every_task_builds_and_both_cameras_render(make_env, task):
 
 def test_visual_meshes_are_simplified(make_env):
     model = make_env().model
-    visual = [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_group[g] == 2]
+    visual = [
+        g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_group[g] == 2
+    ]
     faces = sum(int(model.mesh_facenum[model.geom_dataid[g]]) for g in visual)
     assert 5_000 < faces < 30_000  # Menagerie ships ~126k
 
@@ -35,7 +37,9 @@ def test_visual_meshes_are_simplified(make_env):
 def test_importing_mujoco_first_without_a_gl_backend_gives_a_clear_error():
     environment = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
     code = "import mujoco\nfrom lerobot_env_forcesim.env import ForceSimEnv\nForceSimEnv('insert_plug')"
-    result = subprocess.run([sys.executable, "-c", code], env=environment, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-c", code], check=False, env=environment, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode != 0
     assert "MuJoCo could not create an offscreen OpenGL context" in result.stderr
     assert "import lerobot_env_forcesim before mujoco" in result.stderr

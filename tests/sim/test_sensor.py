@@ -35,7 +35,9 @@ def test_a_static_press_reads_the_commanded_force():
 
 
 def test_sensor_model_noise_drift_and_saturation():
-    model = SensorModel(force_noise=0.1, torque_noise=0.0, force_drift=0.0, torque_drift=0.0, force_range=5.0, torque_range=1.0)
+    model = SensorModel(
+        force_noise=0.1, torque_noise=0.0, force_drift=0.0, torque_drift=0.0, force_range=5.0, torque_range=1.0
+    )
     sensor = WrenchSensor(model, np.random.default_rng(0))
     sensor.reset(np.array([1.0, 0, 0, 0, 0, 0]))
     readings = np.stack([sensor.read(np.array([1.0, 2.0, 9.0, 0.5, 3.0, 0.0])) for _ in range(2000)])

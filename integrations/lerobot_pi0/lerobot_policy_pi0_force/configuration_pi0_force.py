@@ -15,9 +15,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from force_adapter import ForceAdapterConfig
 from lerobot.configs import PreTrainedConfig
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
+
+from force_adapter import ForceAdapterConfig
 
 from .sized_pi0 import SizedPI0Config
 

@@ -19,8 +19,6 @@ from pathlib import Path
 
 import torch
 import torch.nn.functional as F
-from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
-from force_adapter.force_input import get_force
 from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.common.flow_matching import euler_integrate
@@ -29,6 +27,9 @@ from lerobot.policies.pi0.modeling_pi0 import PI0Policy, PI0Pytorch
 from lerobot.utils.constants import OBS_STATE
 from safetensors.torch import load_file
 from torch import Tensor
+
+from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
+from force_adapter.force_input import get_force
 
 from .pretrained_weights import checkpoint_file, hub_kwargs, load_strict
 from .split_pass import KeyValue, run_prefix, run_suffix

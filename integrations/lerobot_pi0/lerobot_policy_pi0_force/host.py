@@ -4,15 +4,15 @@ from __future__ import annotations
 
 from functools import cache
 
-from force_adapter import ForceAdapterConfig, HostSpec
 from lerobot.policies.pi0.modeling_pi0 import PI0Policy, PI0Pytorch
 from lerobot.utils.constants import OBS_STATE
 from torch import nn
 
+from force_adapter import ForceAdapterConfig, HostSpec
+
 from .force_aware import ADAPTER_ATTR, ForceAwarePI0Model, ForceAwarePI0Policy
 from .split_pass import use_eager_attention
 from .training_rng import RNG_ATTR
-
 
 # LoRA defaults: both Gemmas' attention projections, and pi0's own state/action/time projections
 # (LeRobot's pi0 LoRA default), minus any module that must train in full.

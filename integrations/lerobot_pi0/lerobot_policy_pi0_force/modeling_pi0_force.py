@@ -9,12 +9,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from force_adapter.lora import with_adapter_trained, with_required
-from force_adapter.wrap import attach_adapter
 from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
 from torch import Tensor
+
+from force_adapter.lora import with_adapter_trained, with_required
+from force_adapter.wrap import attach_adapter
 
 from .configuration_pi0_force import PI0ForceConfig
 from .force_aware import ADAPTER_ATTR, ForceAwarePI0Policy

@@ -45,7 +45,9 @@ def check_force_stats(stats: dict[str, dict[str, Any]], key: str, mode: Normaliz
         raise KeyError(f"dataset statistics have no entry for the force key {key!r}; they cover {sorted(stats)}")
     for name in REQUIRED_STATS[mode]:
         if name not in stats[key]:
-            raise KeyError(f"force normalization {mode.value} needs stats[{key!r}][{name!r}]; it has {sorted(stats[key])}")
+            raise KeyError(
+                f"force normalization {mode.value} needs stats[{key!r}][{name!r}]; it has {sorted(stats[key])}"
+            )
         size = torch.as_tensor(stats[key][name]).numel()
         if size != dim:
             raise ValueError(f"stats[{key!r}][{name!r}] must have {dim} values, got {size}")

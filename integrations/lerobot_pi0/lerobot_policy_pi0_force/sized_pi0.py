@@ -58,7 +58,9 @@ class SizedPI0Config(PI0Config):
         if PI0_NUM_HEADS % self.num_kv_heads:
             raise ValueError(f"num_kv_heads must divide pi0's {PI0_NUM_HEADS} heads, got {self.num_kv_heads}")
         if self.vision_width % self.vision_heads:
-            raise ValueError(f"vision_width ({self.vision_width}) must be divisible by vision_heads ({self.vision_heads})")
+            raise ValueError(
+                f"vision_width ({self.vision_width}) must be divisible by vision_heads ({self.vision_heads})"
+            )
         if self.image_resolution[0] % self.vision_patch_size:
             raise ValueError(
                 f"image_resolution {tuple(self.image_resolution)} must be a multiple of vision_patch_size "

@@ -105,7 +105,7 @@ def _kept_names(names, keep: np.ndarray):
     if isinstance(names, list):
         return [name for name, k in zip(names, keep, strict=True) if k]
     if isinstance(names, dict) and len(names) == 1:
-        (axis, values), = names.items()
+        ((axis, values),) = names.items()
         return {axis: _kept_names(list(values), keep)}
     return None
 

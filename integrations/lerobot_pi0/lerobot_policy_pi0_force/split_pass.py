@@ -68,8 +68,8 @@ def _runner(model: PI0Pytorch) -> Callable:
 def use_eager_attention(model: PI0Pytorch) -> None:
     """Use the eager attention that pi0's own joint and cached passes use."""
     pwe = model.paligemma_with_expert
-    pwe.paligemma.model.language_model.config._attn_implementation = "eager"  # noqa: SLF001
-    pwe.gemma_expert.model.config._attn_implementation = "eager"  # noqa: SLF001
+    pwe.paligemma.model.language_model.config._attn_implementation = "eager"
+    pwe.gemma_expert.model.config._attn_implementation = "eager"
 
 
 def run_prefix(model: PI0Pytorch, embs: Tensor, pad_masks: Tensor, att_masks: Tensor) -> tuple[Tensor, list[KeyValue]]:

@@ -36,7 +36,9 @@ class TrainingRNG(nn.Module):
         entropy = [int(self.seed), int(self.step), rank]
         seed = int(np.random.SeedSequence(entropy).generate_state(1, np.uint64)[0] >> 1)
         device = self.seed.device
-        cuda = [device.index if device.index is not None else torch.cuda.current_device()] if device.type == "cuda" else []
+        cuda = (
+            [device.index if device.index is not None else torch.cuda.current_device()] if device.type == "cuda" else []
+        )
         with torch.random.fork_rng(devices=cuda):
             torch.manual_seed(seed)
             yield

@@ -44,7 +44,7 @@ class InsertPlug(Task):
         sub(tool, "geom", type="cylinder", size=(0.018, 0.01), pos=(0, 0, 0.01), rgba=(0.15, 0.15, 0.15, 1),
             contype=0, conaffinity=0, mass=0.05)  # fmt: skip
         shape = "box" if self.variant == "square" else "cylinder"
-        half = PLUG_RADIUS / np.sqrt(2) * 1.0 if shape == "box" else PLUG_RADIUS
+        half = PLUG_RADIUS / np.sqrt(2)  # the square plug: corners on the round plug's circle
         size = (half, half, PLUG_LENGTH / 2) if shape == "box" else (PLUG_RADIUS, PLUG_LENGTH / 2)
         sub(tool, "geom", name="plug", type=shape, size=size, pos=(0, 0, 0.02 + PLUG_LENGTH / 2),
             rgba=(0.85, 0.75, 0.2, 1), mass=0.05)  # fmt: skip
@@ -55,11 +55,20 @@ class InsertPlug(Task):
         socket = ET.Element("body", {"name": "socket", "pos": f"0.5 0 {TABLE_TOP + SOCKET_BASE}"})
         if self.variant == "unstable":  # a compliant mount: the socket can shift a few mm sideways
             for axis, name in (("1 0 0", "mount_x"), ("0 1 0", "mount_y")):
-                sub(socket, "joint", name=name, type="slide", axis=axis, stiffness=800, damping=20, range=(-0.004, 0.004))
+                sub(
+                    socket,
+                    "joint",
+                    name=name,
+                    type="slide",
+                    axis=axis,
+                    stiffness=800,
+                    damping=20,
+                    range=(-0.004, 0.004),
+                )
             sub(socket, "inertial", pos=(0, 0, 0), mass=0.5, diaginertia=(1e-3, 1e-3, 1e-3))
         else:
             socket.set("mocap", "true")
-        hole = PLUG_RADIUS + self.clearance if self.variant != "square" else PLUG_RADIUS + self.clearance
+        hole = PLUG_RADIUS + self.clearance
         wall = (SOCKET_HALF - hole) / 2
         angle_step = 2 * np.pi / RING_SEGMENTS
         chord = (hole + wall) * np.tan(angle_step / 2) * 1.15
@@ -84,7 +93,9 @@ class InsertPlug(Task):
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
         height_range = (0.02, 0.05) if self.variant == "high" else (0.0, 0.02)
-        self.top = np.array([rng.uniform(0.45, 0.55), rng.uniform(-0.06, 0.06), TABLE_TOP + SOCKET_BASE + rng.uniform(*height_range)])
+        self.top = np.array(
+            [rng.uniform(0.45, 0.55), rng.uniform(-0.06, 0.06), TABLE_TOP + SOCKET_BASE + rng.uniform(*height_range)]
+        )
         angle = rng.uniform(0, 2 * np.pi)
         self.marker_offset = rng.uniform(0.002, 0.004) * np.array([np.cos(angle), np.sin(angle), 0.0])
         self.seen_height_error = rng.uniform(-0.005, 0.005)  # ~1 px of the front camera
@@ -106,7 +117,9 @@ class InsertPlug(Task):
         hole = self.hole_center(data)
         depth = hole[2] - view.tcp_pos[2]
         lateral = np.linalg.norm(view.tcp_pos[:2] - hole[:2])
-        self.metrics.extra["insertion_depth_mm"] = max(self.metrics.extra.get("insertion_depth_mm", 0.0), depth * 1000 if lateral < 0.003 else 0.0)
+        self.metrics.extra["insertion_depth_mm"] = max(
+            self.metrics.extra.get("insertion_depth_mm", 0.0), depth * 1000 if lateral < 0.003 else 0.0
+        )
         self.seated = lateral < 0.003 and depth > HOLE_DEPTH - 0.003
 
     def succeeded(self) -> bool:

@@ -34,7 +34,16 @@ class PressPump(Task):
 
     def tool(self) -> ET.Element:
         tool = ET.Element("body", {"name": "tool"})
-        sub(tool, "geom", name="pusher", type="cylinder", size=(0.015, 0.015), pos=(0, 0, 0.015), rgba=(0.2, 0.5, 0.8, 1), mass=0.08)
+        sub(
+            tool,
+            "geom",
+            name="pusher",
+            type="cylinder",
+            size=(0.015, 0.015),
+            pos=(0, 0, 0.015),
+            rgba=(0.2, 0.5, 0.8, 1),
+            mass=0.08,
+        )
         sub(tool, "site", name="tcp", pos=(0, 0, 0.03), size=0.002)
         return tool
 

@@ -45,7 +45,17 @@ class WipeBoard(Task):
 
     def tool(self) -> ET.Element:
         tool = ET.Element("body", {"name": "tool"})
-        sub(tool, "geom", type="cylinder", size=(0.01, 0.01), pos=(0, 0, 0.01), rgba=(0.3, 0.3, 0.3, 1), contype=0, conaffinity=0, mass=0.02)
+        sub(
+            tool,
+            "geom",
+            type="cylinder",
+            size=(0.01, 0.01),
+            pos=(0, 0, 0.01),
+            rgba=(0.3, 0.3, 0.3, 1),
+            contype=0,
+            conaffinity=0,
+            mass=0.02,
+        )
         sub(tool, "geom", name="pad", type="box", size=(0.015, 0.015, 0.006), pos=(0, 0, 0.026), rgba=(0.95, 0.85, 0.3, 1),
             friction=(0.2, 0.005, 0.0001), mass=0.03)  # fmt: skip
         sub(tool, "site", name="tcp", pos=(0, 0, 0.032), size=0.002)
@@ -55,7 +65,16 @@ class WipeBoard(Task):
         board = ET.Element("body", {"name": "board", "pos": f"0.5 0 {TABLE_TOP + BOARD_HEIGHT}", "mocap": "true"})
         sub(board, "geom", name="board", type="box", size=BOARD_HALF, pos=(0, 0, -BOARD_HALF[2]), rgba=(0.95, 0.95, 0.95, 1),
             friction=(0.2, 0.005, 0.0001))  # fmt: skip
-        sub(board, "geom", type="box", size=(0.02, 0.02, 0.05), pos=(0, 0, -0.06), rgba=(0.4, 0.4, 0.45, 1), contype=0, conaffinity=0)
+        sub(
+            board,
+            "geom",
+            type="box",
+            size=(0.02, 0.02, 0.05),
+            pos=(0, 0, -0.06),
+            rgba=(0.4, 0.4, 0.45, 1),
+            contype=0,
+            conaffinity=0,
+        )
         for i, (x, y) in enumerate(mark_offsets()):
             sub(board, "geom", name=f"mark{i}", type="box", size=(0.006, 0.006, 0.0003), pos=(x, y, 0.0003),
                 rgba=(0.1, 0.2, 0.7, 1), contype=0, conaffinity=0)  # fmt: skip

@@ -40,7 +40,11 @@ def install_tokenizer() -> None:
 
 
 def force_features(use_videos: bool = False) -> dict:
-    image = {"dtype": "video" if use_videos else "image", "shape": (IMAGE, IMAGE, 3), "names": ["height", "width", "channels"]}
+    image = {
+        "dtype": "video" if use_videos else "image",
+        "shape": (IMAGE, IMAGE, 3),
+        "names": ["height", "width", "channels"],
+    }
     return {
         "observation.images.front": image,
         "observation.state": {"dtype": "float32", "shape": (STATE_DIM,), "names": [f"s{i}" for i in range(STATE_DIM)]},
@@ -106,13 +110,17 @@ def save_tiny_pi0(directory: Path, dataset: LeRobotDataset, seed: int = 0) -> Si
     return policy
 
 
-def make_state_wrench_dataset(root: Path, episodes: int = 2, frames: int = 5, use_videos: bool = False) -> LeRobotDataset:
+def make_state_wrench_dataset(
+    root: Path, episodes: int = 2, frames: int = 5, use_videos: bool = False
+) -> LeRobotDataset:
     """A ForceVLA-style dataset: 13-D state = 7 joints/gripper, then the wrench at [7:13]."""
     rng = np.random.default_rng(1)
     features = force_features(use_videos)
     features.pop("observation.force")
     features["observation.state"] = {"dtype": "float32", "shape": (13,), "names": [f"q{i}" for i in range(13)]}
-    dataset = LeRobotDataset.create(repo_id="local/state_wrench", fps=FPS, root=root, features=features, use_videos=use_videos)
+    dataset = LeRobotDataset.create(
+        repo_id="local/state_wrench", fps=FPS, root=root, features=features, use_videos=use_videos
+    )
     for episode in range(episodes):
         bias = np.arange(6, dtype=np.float32) + 10 * episode
         for _ in range(frames):

@@ -24,7 +24,9 @@ def test_round_trip_gives_identical_outputs(make_policy, make_batch, tmp_path, f
     assert loaded.force_adapter_config == policy.force_adapter_config
     batch = make_batch()
     policy.eval()
-    assert torch.equal(seeded(lambda: loaded.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch)))
+    assert torch.equal(
+        seeded(lambda: loaded.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch))
+    )
     assert seeded(lambda: loaded.forward(batch))[0].item() == seeded(lambda: policy.forward(batch))[0].item()
 
 

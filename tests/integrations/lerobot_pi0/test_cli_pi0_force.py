@@ -15,7 +15,13 @@ from pathlib import Path
 
 import pytest
 import torch
-from offline_assets import cli_size_args, install_tokenizer, make_force_dataset, make_state_wrench_dataset, save_tiny_pi0
+from offline_assets import (
+    cli_size_args,
+    install_tokenizer,
+    make_force_dataset,
+    make_state_wrench_dataset,
+    save_tiny_pi0,
+)
 from safetensors.torch import load_file
 
 BIN = Path(sys.executable).parent
@@ -24,7 +30,7 @@ HERE = Path(__file__).parent
 
 def run(args: list[str], cwd: Path, expect_ok: bool = True) -> str:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": f"{HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    done = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    done = subprocess.run(args, check=False, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
     log = done.stdout + done.stderr
     if expect_ok and done.returncode != 0:
         raise AssertionError(f"{' '.join(args[:3])} failed ({done.returncode}):\n{log[-4000:]}")
@@ -101,12 +107,16 @@ def test_from_pretrained_rebuilds_config_adapter_and_processors(trained, assets)
     policy, preprocessor, postprocessor = PI0ForcePolicy.from_pretrained_with_processors(checkpoint)
     assert policy.config.force_adapter.load_balance_coef == 0.01
     saved = load_file(checkpoint / "model.safetensors")
-    assert torch.equal(policy.state_dict()["model.force_adapter.out_proj.weight"], saved["model.force_adapter.out_proj.weight"])
+    assert torch.equal(
+        policy.state_dict()["model.force_adapter.out_proj.weight"], saved["model.force_adapter.out_proj.weight"]
+    )
 
     dataset = LeRobotDataset("local/force_tiny", root=assets["dataset"])
     frame = dataset[3]
     stats = dataset.meta.stats["observation.force"]
-    batch = preprocessor({k: v[None] if isinstance(v, torch.Tensor) else v for k, v in frame.items()})  # as lerobot-record
+    batch = preprocessor(
+        {k: v[None] if isinstance(v, torch.Tensor) else v for k, v in frame.items()}
+    )  # as lerobot-record
     expected = (frame["observation.force"] - torch.as_tensor(stats["mean"])) / (torch.as_tensor(stats["std"]) + 1e-8)
     torch.testing.assert_close(batch["observation.force"][0], expected.float(), rtol=1e-5, atol=1e-6)
     actions = postprocessor(policy.select_action(batch))
@@ -118,10 +128,15 @@ def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
     output = assets["root"] / "eval"
     run(
         [
-            str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
-            "--env.discover_packages_path=force_test_env", "--eval.n_episodes=2", "--eval.batch_size=1",
-            "--policy.device=cpu", f"--output_dir={output}",
-        ],  # fmt: skip
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={checkpoint}",
+            "--env.type=force_test",
+            "--env.discover_packages_path=force_test_env",
+            "--eval.n_episodes=2",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            f"--output_dir={output}",
+        ],
         assets["root"],
     )
     info = json.loads((output / "eval_info.json").read_text())
@@ -136,7 +151,10 @@ def test_lora_training_saves_only_lora_and_adapter_weights_and_reloads(assets):
     from peft import PeftModel
 
     output = assets["root"] / "lora"
-    log = run(train_args(assets, output, "--peft.method_type=LORA", "--peft.r=4", "--policy.optimizer_lr=1e-2"), assets["root"])
+    log = run(
+        train_args(assets, output, "--peft.method_type=LORA", "--peft.r=4", "--policy.optimizer_lr=1e-2"),
+        assets["root"],
+    )
     learnable = int(log.split("num_learnable_params=")[1].split()[0])
     total = int(log.split("num_total_params=")[1].split()[0])
     assert learnable < total / 4
@@ -158,7 +176,9 @@ def test_lora_training_saves_only_lora_and_adapter_weights_and_reloads(assets):
     assert isinstance(policy, PeftModel)
     state = policy.state_dict()
     for key, value in saved.items():
-        loaded_key = key.replace(".lora_A.weight", ".lora_A.default.weight").replace(".lora_B.weight", ".lora_B.default.weight")
+        loaded_key = key.replace(".lora_A.weight", ".lora_A.default.weight").replace(
+            ".lora_B.weight", ".lora_B.default.weight"
+        )
         loaded_key = loaded_key.replace(".force_adapter.", ".force_adapter.modules_to_save.default.")
         loaded_key = loaded_key.replace("training_rng.", "training_rng.modules_to_save.default.")
         assert torch.equal(state[loaded_key], value), key
@@ -181,6 +201,10 @@ def test_two_process_ddp_under_accelerate_launch_with_idle_experts(assets):
 def test_a_dataset_without_the_force_key_fails_at_start_up_listing_its_keys(assets):
     dataset = make_state_wrench_dataset(assets["root"] / "no_force")
     del dataset
-    log = run(train_args(assets, assets["root"] / "no_force_run", dataset=assets["root"] / "no_force"), assets["root"], expect_ok=False)
+    log = run(
+        train_args(assets, assets["root"] / "no_force_run", dataset=assets["root"] / "no_force"),
+        assets["root"],
+        expect_ok=False,
+    )
     assert "pi0_force reads the force from 'observation.force'" in log
     assert "'observation.images.front', 'observation.state'" in log

@@ -15,7 +15,9 @@ def wrapped(request, make_policy):
 def test_batch_without_the_force_key(wrapped, make_batch):
     batch = make_batch()
     del batch["observation.force"]
-    with pytest.raises(KeyError, match=r"no force key 'observation.force'; it has keys \['action', 'observation.images"):
+    with pytest.raises(
+        KeyError, match=r"no force key 'observation.force'; it has keys \['action', 'observation.images"
+    ):
         wrapped.forward(batch)
     with pytest.raises(KeyError, match="no force key 'observation.force'"):
         wrapped.predict_action_chunk(batch)
@@ -55,7 +57,9 @@ def test_wrapping_twice_and_unwrapping_an_unwrapped_policy(make_policy):
 
 
 def test_unsupported_policy_class():
-    with pytest.raises(TypeError, match=r"unsupported policy class torch.nn.modules.linear.Linear; registered hosts: \['lerobot_pi0'\]"):
+    with pytest.raises(
+        TypeError, match=r"unsupported policy class torch.nn.modules.linear.Linear; registered hosts: \['lerobot_pi0'\]"
+    ):
         wrap_policy(nn.Linear(2, 2))
     with pytest.raises(TypeError, match="unsupported policy class"):
         unwrap_policy(nn.Linear(2, 2))

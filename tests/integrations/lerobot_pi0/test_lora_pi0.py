@@ -57,7 +57,9 @@ def test_save_reload_gives_identical_actions_and_merge_matches(make_policy, make
     merged = merge_lora(reloaded)
     assert not any(".lora_" in name for name, _ in merged.named_parameters())
     torch.testing.assert_close(seeded(lambda: merged.predict_action_chunk(batch)), expected, rtol=1e-4, atol=1e-5)
-    assert not torch.equal(expected, seeded(lambda: wrap_policy(make_policy(seed=0), ADAPTER).predict_action_chunk(batch)))
+    assert not torch.equal(
+        expected, seeded(lambda: wrap_policy(make_policy(seed=0), ADAPTER).predict_action_chunk(batch))
+    )
 
 
 def test_loading_into_a_policy_without_the_adapter_fails(make_policy, tmp_path):

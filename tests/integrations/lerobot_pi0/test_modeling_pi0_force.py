@@ -19,7 +19,9 @@ def force_config(**overrides) -> PI0ForceConfig:
     features = {**base.input_features, "observation.force": PolicyFeature(FeatureType.STATE, (6,))}
     fields = {f: getattr(base, f) for f in ("chunk_size", "n_action_steps", "max_state_dim", "max_action_dim",
                                              "tokenizer_max_length", "num_inference_steps", "device")}  # fmt: skip
-    return PI0ForceConfig.tiny(**{**fields, "input_features": features, "output_features": base.output_features, **overrides})
+    return PI0ForceConfig.tiny(
+        **{**fields, "input_features": features, "output_features": base.output_features, **overrides}
+    )
 
 
 def test_the_type_is_registered_and_every_adapter_option_is_a_cli_flag():
@@ -40,7 +42,9 @@ def test_the_force_feature_is_checked_and_typed_env():
     assert policy.config.input_features["observation.state"].type is FeatureType.STATE
     config = force_config()
     del config.input_features["observation.force"]
-    with pytest.raises(ValueError, match=r"reads the force from 'observation.force', but the input features .*'observation.state'"):
+    with pytest.raises(
+        ValueError, match=r"reads the force from 'observation.force', but the input features .*'observation.state'"
+    ):
         PI0ForcePolicy(config)
     config = force_config()
     config.input_features["observation.force"] = PolicyFeature(FeatureType.STATE, (3,))
@@ -58,7 +62,9 @@ def test_starting_from_a_pi0_checkpoint_keeps_its_weights_and_actions(make_polic
     assert {k for k in state if k not in base} >= {"model.force_adapter.out_proj.weight", "training_rng.seed"}
     pi0.eval()
     batch = make_batch()
-    assert torch.equal(seeded(lambda: policy.predict_action_chunk(batch)), seeded(lambda: pi0.predict_action_chunk(batch)))
+    assert torch.equal(
+        seeded(lambda: policy.predict_action_chunk(batch)), seeded(lambda: pi0.predict_action_chunk(batch))
+    )
 
 
 @pytest.mark.parametrize("damage", ["extra", "missing", "partial_adapter"])
@@ -77,7 +83,9 @@ def test_a_checkpoint_with_wrong_keys_is_refused(make_policy, tmp_path, damage):
     save_file(weights, tmp_path / "model.safetensors")
     with pytest.raises(KeyError, match="does not match PI0ForcePolicy") as error:
         PI0ForcePolicy.from_pretrained(tmp_path, config=force_config())
-    assert {"extra": "normalize_inputs", "missing": "state_proj", "partial_adapter": "moe.router"}[damage] in str(error.value)
+    assert {"extra": "normalize_inputs", "missing": "state_proj", "partial_adapter": "moe.router"}[damage] in str(
+        error.value
+    )
 
 
 def test_a_checkpoint_of_other_sizes_is_refused(make_policy, tmp_path):
@@ -101,12 +109,16 @@ def test_round_trip_and_equivalence_with_wrap_policy(make_policy, make_batch, tm
     assert type(loaded) is PI0ForcePolicy and loaded.config.force_adapter == adapter
     batch = make_batch()
     policy.eval()
-    assert torch.equal(seeded(lambda: loaded.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch)))
+    assert torch.equal(
+        seeded(lambda: loaded.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch))
+    )
 
     wrapped = wrap_policy(SizedPI0Policy(tiny_config()), adapter)
     wrapped.load_state_dict({k: v for k, v in policy.state_dict().items() if not k.startswith("training_rng.")})
     wrapped.eval()
-    assert torch.equal(seeded(lambda: wrapped.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch)))
+    assert torch.equal(
+        seeded(lambda: wrapped.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch))
+    )
 
 
 def test_training_draws_follow_the_checkpointed_rng_and_leave_the_global_one_alone(make_batch):

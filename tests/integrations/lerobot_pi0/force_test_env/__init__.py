@@ -13,7 +13,6 @@ import gymnasium as gym
 import numpy as np
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-
 from offline_assets import ACTION_DIM, IMAGE, STATE_DIM, TASK
 
 EPISODE_STEPS = 6
