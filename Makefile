@@ -31,7 +31,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/cost.py
 	$(BIN)/python benchmarks/lora_size.py
 	$(BIN)/python benchmarks/sim_speed.py
-	$(BIN)/python benchmarks/sim_experts.py --episodes 50
+	$(BIN)/python benchmarks/sim_experts.py --episodes 50 --variants all --workers 2
 	$(BIN)/python benchmarks/sim_stability.py --episodes 500 --workers 2
 
 clean:
