@@ -47,9 +47,6 @@ class CartesianImpedance:
         self.gains = gains
         self._jac = np.zeros((6, model.nv))  # rows: translational, rotational
         self._quat = np.zeros(4)
-        self._conj = np.zeros(4)
-        self._err_quat = np.zeros(4)
-        self._rotvec = np.zeros(3)
         self._regularizer = 1e-4 * np.eye(6)
         self._eye = np.eye(self.n)
 
@@ -60,15 +57,13 @@ class CartesianImpedance:
         qd = data.qvel[:n]
         velocity = jac @ qd
         mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site])
-        mujoco.mju_negQuat(self._conj, self._quat)
-        mujoco.mju_mulQuat(self._err_quat, target_quat, self._conj)
-        mujoco.mju_quat2Vel(self._rotvec, self._err_quat, 1.0)
+        rotation = rotation_vector(target_quat, self._quat)
         wrench = np.empty(6)
         wrench[:3] = (
             self.kp * clip_norm(target_pos - data.site_xpos[self.site], self.gains.max_position_error)
             - self.dp * velocity[:3]
         )
-        wrench[3:] = self.kr * clip_norm(self._rotvec, self.gains.max_rotation_error) - self.dr * velocity[3:]
+        wrench[3:] = self.kr * clip_norm(rotation, self.gains.max_rotation_error) - self.dr * velocity[3:]
         posture = self.gains.null_stiffness * (self.q_home - data.qpos[:n]) - self.gains.null_damping * qd
         projector = self._eye - jac.T @ np.linalg.solve(jac @ jac.T + self._regularizer, jac)
         return jac.T @ wrench + data.qfrc_bias[:n] + projector @ posture
@@ -78,3 +73,12 @@ def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
     """``vector`` scaled down to norm ``limit`` if it is longer."""
     norm = np.linalg.norm(vector)
     return vector * (limit / norm) if norm > limit else vector
+
+
+def rotation_vector(target: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """The world-frame rotation vector [3] (rad) that turns quaternion ``current`` into ``target``."""
+    conj, error, rotvec = np.zeros(4), np.zeros(4), np.zeros(3)
+    mujoco.mju_negQuat(conj, current)
+    mujoco.mju_mulQuat(error, target, conj)
+    mujoco.mju_quat2Vel(rotvec, error, 1.0)
+    return rotvec

@@ -27,7 +27,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from .controller import CartesianImpedance
+from .controller import CartesianImpedance, rotation_vector
 from .scene import TABLE_TOP, build_model
 from .sensor import SensorModel, WrenchSensor
 from .tasks import make_task
@@ -177,16 +177,13 @@ class ForceSimEnv(gym.Env):
 
     def _within_rotation_limit(self, quat: np.ndarray) -> np.ndarray:
         """``quat``, or the orientation ROTATION_LIMIT away from the reset one along the same rotation axis."""
-        offset, conj, rotvec = np.zeros(4), np.zeros(4), np.zeros(3)
-        mujoco.mju_negQuat(conj, self._reset_quat)
-        mujoco.mju_mulQuat(offset, quat, conj)
-        mujoco.mju_quat2Vel(rotvec, offset, 1.0)
+        rotvec = rotation_vector(quat, self._reset_quat)
         angle = np.linalg.norm(rotvec)
         if angle <= ROTATION_LIMIT:
             return quat
-        mujoco.mju_axisAngle2Quat(offset, rotvec / angle, ROTATION_LIMIT)
-        clipped = np.zeros(4)
-        mujoco.mju_mulQuat(clipped, offset, self._reset_quat)
+        turn, clipped = np.zeros(4), np.zeros(4)
+        mujoco.mju_axisAngle2Quat(turn, rotvec / angle, ROTATION_LIMIT)
+        mujoco.mju_mulQuat(clipped, turn, self._reset_quat)
         return clipped
 
     def _advance(self, target_pos: np.ndarray, target_quat: np.ndarray) -> np.ndarray:

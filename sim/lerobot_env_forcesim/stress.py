@@ -47,7 +47,7 @@ def stress_episode(envs: dict[str, ForceSimEnv], seed: int, driver: str | None =
     rng = np.random.default_rng(seed)
     variant = sorted(envs)[rng.integers(len(envs))]
     env = envs[variant]
-    drawn = DRIVERS[rng.integers(len(DRIVERS))]
+    drawn = DRIVERS[rng.integers(len(DRIVERS))]  # drawn even when overridden: the seed's later draws stay put
     driver = driver or drawn
     noise = rng.uniform(0.0, 0.5)  # fraction of ACTION_LIMIT
     observation, _ = env.reset(seed=seed)
