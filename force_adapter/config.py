@@ -9,13 +9,13 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
-Fusion = Literal["fvlmoe", "state_concat"]
+Fusion = Literal["fvlmoe", "state_concat", "none"]
 Injection = Literal["suffix_embeddings", "expert_output"]
 
-FUSIONS: tuple[str, ...] = ("fvlmoe", "state_concat")
-INJECTIONS: tuple[str, ...] = ("suffix_embeddings", "expert_output")
+FUSIONS: tuple[str, ...] = get_args(Fusion)
+INJECTIONS: tuple[str, ...] = get_args(Injection)
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,10 @@ class ForceAdapterConfig:
     force_dim: int = field(default=6, metadata={"help": "Size of the force reading (Fx, Fy, Fz, Tx, Ty, Tz)."})
     fusion: Fusion = field(
         default="fvlmoe",
-        metadata={"help": "'fvlmoe' (ForceVLA) or 'state_concat' (the paper's 'pi0 w/ F' baseline)."},
+        metadata={
+            "help": "'fvlmoe' (ForceVLA), 'state_concat' (the paper's 'pi0 w/ F' baseline: force appended to the "
+            "state) or 'none' (the base policy, force ignored: the 'pi0 w/o F' baseline)."
+        },
     )
     injection: Injection = field(
         default="suffix_embeddings",
@@ -95,6 +98,11 @@ class ForceAdapterConfig:
                 f"vlm_width ({self.vlm_width}) must be divisible by num_heads ({self.num_heads}) "
                 "unless head_dim is given"
             )
+
+    @property
+    def reads_force(self) -> bool:
+        """Whether the policy reads the force at all (every fusion but ``none``)."""
+        return self.fusion != "none"
 
     @property
     def is_resolved(self) -> bool:

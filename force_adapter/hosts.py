@@ -33,7 +33,7 @@ class PolicyHost(Protocol):
         """Whether ``policy`` currently carries a force adapter."""
 
     def attach(self, policy: nn.Module, adapter: nn.Module | None, config: ForceAdapterConfig) -> None:
-        """Make ``policy`` force-aware in place, with ``adapter`` (None for state_concat)."""
+        """Make ``policy`` force-aware in place, with ``adapter`` (None unless fusion is fvlmoe)."""
 
     def detach(self, policy: nn.Module) -> None:
         """Undo `attach` in place."""

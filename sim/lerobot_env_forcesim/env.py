@@ -17,11 +17,20 @@ ValueError. The tools are rigid, so there is no gripper command.
 
 Control: ``control_hz`` (20) setpoints a second, interpolated over the 2 ms physics steps, each
 running the Cartesian impedance controller.
+
+For evaluations: ``metrics_path`` appends one JSON line per finished episode (its reset seed, success,
+forces, time and the task's measures), which survives evaluation loops that keep only success and
+reward, such as ``lerobot-eval``; ``force_override`` replaces the ``force`` observation (never the
+physics or the metrics) by zeros (``"zero"``) or by the readings of other episodes (a ``.npy`` file
+of [episodes, steps, 6] traces; the episode reset with seed ``s`` gets trace ``s % episodes``), to test
+whether a policy uses the force.
 """
 
 from __future__ import annotations
 
+import json
 import os
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -58,6 +67,8 @@ class ForceSimEnv(gym.Env):
         sensor: SensorModel | None = None,
         render_mode: str | None = "rgb_array",
         cameras: tuple[str, ...] = CAMERAS,
+        metrics_path: str | Path | None = None,
+        force_override: str | None = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
@@ -94,10 +105,17 @@ class ForceSimEnv(gym.Env):
         self.action_space = gym.spaces.Box(-limit, limit, dtype=np.float32)
         self._wrench = WrenchSensor(self.sensor_model, np.random.default_rng(0))
         self._reading = np.zeros(6, np.float32)
+        self.metrics_path = Path(metrics_path) if metrics_path else None
+        self.force_override = force_override
+        self._override_traces = _load_force_traces(force_override)
+        self._seed: int | None = None
+        self._episode_open = False
 
     # -- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        self._seed = seed
+        self._episode_open = True
         self._wrench.rng = np.random.default_rng(self.np_random.integers(2**63))
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:7] = Q_HOME
@@ -138,6 +156,8 @@ class ForceSimEnv(gym.Env):
         success = not unstable and self.task.succeeded()
         failed = unstable or self.task.failed()
         info = {"is_success": success, "unstable": unstable, **self.episode_metrics()}
+        if success or failed or self.steps >= self.task.max_steps:  # the episode's end (max_steps: its time limit)
+            self._write_metrics(info)
         return self._observation(), float(success), success or failed, False, info
 
     def render(self) -> np.ndarray | None:
@@ -161,8 +181,19 @@ class ForceSimEnv(gym.Env):
             "time_s": self.steps / self.control_hz,
             "peak_force": m.peak_force,
             "peak_torque": m.peak_torque,
+            "mean_contact_force": m.mean_contact_force,
             **m.extra,
         }
+
+    def _write_metrics(self, info: dict) -> None:
+        """Append the episode's line to ``metrics_path`` once, at its first end."""
+        if self.metrics_path is None or not self._episode_open:
+            return
+        self._episode_open = False
+        line = {"seed": self._seed, "task": self.task.name, "variant": self.task.variant, "steps": self.steps, **info}
+        text = json.dumps({k: v.item() if isinstance(v, np.generic) else v for k, v in line.items()}) + "\n"
+        with open(self.metrics_path, "a") as file:  # one write: lines of parallel envs never interleave
+            file.write(text)
 
     def perceived_target(self) -> np.ndarray:
         return self.task.perceived_target()
@@ -221,9 +252,32 @@ class ForceSimEnv(gym.Env):
         self._renderer.update_scene(self.data, camera=camera)
         return self._renderer.render()
 
+    def _observed_force(self) -> np.ndarray:
+        if self.force_override is None:
+            return self._reading.copy()
+        if self._override_traces is None:  # "zero"
+            return np.zeros(6, np.float32)
+        trace = self._override_traces[(self._seed or 0) % len(self._override_traces)]
+        return trace[min(self.steps, len(trace) - 1)].astype(np.float32)
+
     def _observation(self) -> dict:
         pose = np.concatenate([self.data.site_xpos[self._tcp], self._site_quat(self._tcp)]).astype(np.float32)
-        observation = {"agent_pos": pose, "force": self._reading.copy()}
+        observation = {"agent_pos": pose, "force": self._observed_force()}
         if self.cameras:
             observation["pixels"] = self.render_cameras()
         return observation
+
+
+def _load_force_traces(force_override: str | None) -> np.ndarray | None:
+    """None for no override or ``"zero"``; else the [episodes, steps, 6] traces of the ``.npy`` file."""
+    if force_override in (None, "zero"):
+        return None
+    path = Path(force_override)
+    if path.suffix != ".npy" or not path.is_file():
+        raise ValueError(f"force_override must be 'zero' or an existing .npy file of force traces, got {force_override!r}")
+    traces = np.load(path)
+    if traces.ndim != 3 or traces.shape[0] < 1 or traces.shape[1] < 1 or traces.shape[2] != 6:
+        raise ValueError(f"force_override {path} must hold [episodes, steps, 6] traces, got shape {traces.shape}")
+    if not np.isfinite(traces).all():
+        raise ValueError(f"force_override {path} holds non-finite values")
+    return traces

@@ -26,6 +26,10 @@ class ForceSimEnvConfig(EnvConfig):
     fps: int = 20
     image_size: int = 128
     sensor: SensorModel = field(default_factory=SensorModel)  # --env.sensor.force_noise=0.2 ...
+    # One JSON line per finished episode (keyed by its seed): the metrics lerobot-eval does not keep.
+    metrics_path: str | None = None
+    # "zero", or a .npy of [episodes, steps, 6] force traces: what the policy sees instead of the force.
+    force_override: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
         default_factory=lambda: {
@@ -63,4 +67,6 @@ class ForceSimEnvConfig(EnvConfig):
             "control_hz": self.fps,
             "sensor": self.sensor,
             "render_mode": "rgb_array",
+            "metrics_path": self.metrics_path,
+            "force_override": self.force_override,
         }

@@ -14,6 +14,7 @@ pi0 reads only ``observation.state`` and images, so the type changes nothing els
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from lerobot.configs import PreTrainedConfig
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
@@ -21,6 +22,8 @@ from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from force_adapter import ForceAdapterConfig
 
 from .sized_pi0 import SizedPI0Config
+
+PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"  # what pi0's own processor uses
 
 
 @PreTrainedConfig.register_subclass("pi0_force")
@@ -31,12 +34,16 @@ class PI0ForceConfig(SizedPI0Config):
     force_adapter: ForceAdapterConfig = field(default_factory=ForceAdapterConfig)
     # How the processors normalize the force with the dataset's statistics.
     force_normalization: NormalizationMode = NormalizationMode.MEAN_STD
+    # The prompt's tokenizer: a hub id or a local folder (force-adapter-build-tokenizer makes one offline).
+    tokenizer: str = PALIGEMMA_TOKENIZER
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if isinstance(self.force_adapter, dict):
             self.force_adapter = ForceAdapterConfig.from_dict(self.force_adapter)
         self.force_normalization = NormalizationMode(self.force_normalization)
+        if Path(self.tokenizer).is_dir():  # saved processors must find it from any working directory
+            self.tokenizer = str(Path(self.tokenizer).resolve())
         self.normalization_mapping = {**self.normalization_mapping, FeatureType.ENV.value: self.force_normalization}
 
     @property
@@ -44,10 +51,15 @@ class PI0ForceConfig(SizedPI0Config):
         return self.force_adapter.force_key
 
     def validate_features(self) -> None:
-        """pi0's checks, plus: the force feature exists, has ``force_dim`` values, and is typed ENV."""
+        """pi0's checks, plus: the force feature exists, has ``force_dim`` values, and is typed ENV.
+
+        With ``fusion='none'`` the force is optional (the policy never reads it).
+        """
         super().validate_features()
         key, dim = self.force_key, self.force_adapter.force_dim
         feature = self.input_features.get(key)
+        if feature is None and not self.force_adapter.reads_force:
+            return
         if feature is None:
             raise ValueError(
                 f"pi0_force reads the force from {key!r}, but the input features (from the dataset or env) are "

@@ -151,7 +151,8 @@ class ForceAwarePI0Policy(PI0Policy):
         return pad_vector(state, self.config.max_state_dim)
 
     def _model_force(self, batch: dict[str, Tensor]):
-        if self.force_adapter_config.fusion == "state_concat":
+        """The model's force for one call: only FVLMoE's model takes it (``none`` ignores the force)."""
+        if self.force_adapter_config.fusion != "fvlmoe":
             return contextlib.nullcontext()
         return self.model.force_input(self._force(batch))
 

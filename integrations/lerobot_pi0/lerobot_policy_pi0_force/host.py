@@ -65,10 +65,11 @@ class PI0Host:
         policy.__class__ = _force_aware(type(policy), ForceAwarePI0Policy)
 
     def full_training_modules(self, policy: PI0Policy) -> list[str]:
-        if policy.force_adapter_config.fusion == "state_concat":
-            names = ["model.state_proj"]  # its new input columns (the force) start at their init
-        else:
-            names = [f"model.{ADAPTER_ATTR}"]
+        names = {
+            "fvlmoe": [f"model.{ADAPTER_ATTR}"],
+            "state_concat": ["model.state_proj"],  # its new input columns (the force) start at their init
+            "none": [],
+        }[policy.force_adapter_config.fusion]
         if hasattr(policy, RNG_ATTR):  # PI0ForcePolicy: its buffers must be saved for exact resumes
             names.append(RNG_ATTR)
         return names

@@ -2,7 +2,8 @@
 
 pi0's pipeline normalizes every input feature by its type's mode; `PI0ForceConfig` types the
 force ``ENV`` and maps that type to ``force_normalization``, so the same steps normalize the force
-with the dataset's statistics. This factory checks that those statistics are there.
+with the dataset's statistics. This factory checks that those statistics are there, and tokenizes
+the prompt with ``config.tokenizer`` (PaliGemma's by default, as pi0; a local folder works offline).
 """
 
 from __future__ import annotations
@@ -11,8 +12,16 @@ from typing import Any
 
 import torch
 from lerobot.configs.types import NormalizationMode
-from lerobot.policies.pi0.processor_pi0 import make_pi0_pre_post_processors
-from lerobot.processor import PolicyAction, PolicyProcessorPipeline
+from lerobot.policies.pi0.processor_pi0 import Pi0NewLineProcessor
+from lerobot.processor import (
+    AbsoluteActionsProcessorStep,
+    PolicyAction,
+    PolicyProcessorPipeline,
+    RelativeActionsProcessorStep,
+    TokenizerProcessorStep,
+    make_default_policy_processor_steps,
+    make_policy_processor_pipelines,
+)
 
 from .configuration_pi0_force import PI0ForceConfig
 
@@ -32,11 +41,29 @@ def make_pi0_force_pre_post_processors(
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
-    """pi0's pre/post-processors for ``config``; ``dataset_stats`` must cover the force when given."""
+    """pi0's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     config.validate_features()
-    if dataset_stats is not None:
+    if dataset_stats is not None and config.force_adapter.reads_force:
         check_force_stats(dataset_stats, config.force_key, config.force_normalization, config.force_adapter.force_dim)
-    return make_pi0_pre_post_processors(config, dataset_stats)
+    steps = make_default_policy_processor_steps(config, dataset_stats)
+    relative = RelativeActionsProcessorStep(
+        enabled=config.use_relative_actions,
+        exclude_joints=config.relative_exclude_joints,
+        action_names=config.action_feature_names,
+    )
+    # pi0's pipeline (LeRobot's make_pi0_pre_post_processors), with the tokenizer taken from the config.
+    tokenizer = TokenizerProcessorStep(
+        tokenizer_name=config.tokenizer,
+        max_length=config.tokenizer_max_length,
+        padding_side="right",
+        padding="max_length",
+    )
+    return make_policy_processor_pipelines(
+        input_steps=[steps.rename_observations, steps.add_batch_dim, Pi0NewLineProcessor(), tokenizer,
+                     steps.to_device, relative, steps.normalize],
+        output_steps=[steps.unnormalize, AbsoluteActionsProcessorStep(enabled=config.use_relative_actions,
+                      relative_step=relative), steps.to_cpu],
+    )  # fmt: skip
 
 
 def check_force_stats(stats: dict[str, dict[str, Any]], key: str, mode: NormalizationMode, dim: int) -> None:

@@ -20,11 +20,21 @@ class StepView:
     time: float
 
 
+CONTACT_FORCE = 1.0  # N: a step whose contact force exceeds this counts as in contact
+
+
 @dataclass
 class EpisodeMetrics:
     peak_force: float = 0.0
     peak_torque: float = 0.0
+    contact_force_sum: float = 0.0  # N, summed over the steps in contact
+    contact_steps: int = 0
     extra: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def mean_contact_force(self) -> float:
+        """Mean contact force (N) over the steps in contact; 0 if the tool never touched anything."""
+        return self.contact_force_sum / self.contact_steps if self.contact_steps else 0.0
 
 
 class Task(abc.ABC):
@@ -39,6 +49,11 @@ class Task(abc.ABC):
         if variant not in self.variants():
             raise ValueError(f"task {self.name!r} has variants {sorted(self.variants())}, got {variant!r}")
         self.variant = variant
+
+    def __reduce__(self):
+        """Pickle as a fresh task of the same variant (its MuJoCo handles cannot be pickled): what
+        ``lerobot-eval``'s ``env.call("task")`` on an `AsyncVectorEnv` sends between processes."""
+        return type(self), (self.variant,)
 
     @classmethod
     def variants(cls) -> tuple[str, ...]:
@@ -77,5 +92,9 @@ class Task(abc.ABC):
         self.metrics = EpisodeMetrics()
 
     def record_wrench(self, view: StepView) -> None:
-        self.metrics.peak_force = max(self.metrics.peak_force, float(np.linalg.norm(view.wrench[:3])))
+        force = float(np.linalg.norm(view.wrench[:3]))
+        self.metrics.peak_force = max(self.metrics.peak_force, force)
+        if force > CONTACT_FORCE:
+            self.metrics.contact_force_sum += force
+            self.metrics.contact_steps += 1
         self.metrics.peak_torque = max(self.metrics.peak_torque, float(np.linalg.norm(view.wrench[3:])))
