@@ -52,3 +52,14 @@ def test_statistics_missing_what_the_mode_needs_are_refused():
     stats = {**STATS, "observation.force": {"mean": torch.zeros(3), "std": torch.ones(3)}}
     with pytest.raises(ValueError, match=r"must have 6 values, got 3"):
         preprocess(force_config(), stats)
+
+
+def test_the_pipeline_is_pi0s_with_paligemmas_tokenizer_by_default():
+    from lerobot.policies.pi0.processor_pi0 import make_pi0_pre_post_processors
+
+    install_tokenizer()
+    config = force_config()
+    ours, theirs = make_pi0_force_pre_post_processors(config, STATS), make_pi0_pre_post_processors(config, STATS)
+    for mine, reference in zip(ours, theirs, strict=True):
+        assert [type(s) for s in mine.steps] == [type(s) for s in reference.steps]
+        assert [s.get_config() for s in mine.steps] == [s.get_config() for s in reference.steps]

@@ -1,0 +1,77 @@
+"""``force-adapter-bench``: the closed-loop benchmark, from recording to report, resumable.
+
+    force-adapter-bench run demo                      # the shipped demo plan, under outputs/bench/demo
+    force-adapter-bench run paper --results benchmarks/results/closed_loop/paper
+    force-adapter-bench report paper --results ...    # the report of the cells finished so far
+    force-adapter-bench stages demo                   # what a run would do now
+
+Run it again after an interruption: finished stages are skipped, a training continues from its
+last checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .commands import Layout
+from .pipeline import build_stages, claim_folder
+from .plan import load_plan, shipped_plans
+from .report import load_cells, rate, write_report
+from .scheduler import ProcessRunner, StageFailed, run_stages, subprocess_env
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="force-adapter-bench", description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    for name, text in (("run", "run every unfinished stage, then write the report"),
+                       ("report", "write the report of the finished cells"),
+                       ("stages", "list the stages and whether each has work left")):  # fmt: skip
+        sub = commands.add_parser(name, help=text)
+        sub.add_argument("plan", help=f"a shipped plan ({', '.join(shipped_plans())}) or a .toml file")
+        sub.add_argument("--output", type=Path, help="datasets, checkpoints, logs (default: outputs/bench/<plan>)")
+        sub.add_argument("--results", type=Path, help="cell results, report, plots (default: <output>/results)")
+        if name == "run":
+            sub.add_argument("--jobs", type=int, default=2, help="stages run at once, one thread each (default 2)")
+            sub.add_argument("--device", default="cpu", help="torch device for training and evaluation (cpu, cuda)")
+    args = parser.parse_args(argv)
+    try:
+        plan = load_plan(args.plan)
+        output = args.output or Path("outputs") / "bench" / plan.name
+        layout = Layout(output=output.resolve(), results=(args.results or output / "results").resolve())
+        claim_folder(layout.output, plan)
+        claim_folder(layout.results, plan)
+        if args.command == "run" and args.jobs < 1:
+            raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+        runner = ProcessRunner(subprocess_env(threads=1))
+        stages = build_stages(plan, layout, runner, getattr(args, "device", "cpu"))
+        if args.command == "stages":
+            for stage in stages:
+                print(f"{stage.name:50s} {'done' if stage.work.__name__ == '_nothing' else 'to run'}")
+            return 0
+        if args.command == "run":
+            run_stages(stages, args.jobs, runner)
+        report = write_report(plan, layout.results, layout.output / "stages")
+    except (OSError, ValueError, StageFailed) as error:
+        print(f"force-adapter-bench: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("force-adapter-bench: interrupted; run the same command again to continue", file=sys.stderr)
+        return 130
+    print_summary(plan, layout, report)
+    return 0
+
+
+def print_summary(plan, layout: Layout, report: Path) -> None:
+    cells = load_cells(layout.results)
+    width = max(len(f) for f in plan.fusions)
+    print(f"\nsuccess rate, {plan.eval.episodes} episodes a cell [Wilson 95% interval]")
+    print(" " * (width + 2) + "".join(f"{t:>22}" for t in plan.tasks))
+    for fusion in plan.fusions:
+        print(f"{fusion:<{width + 2}}" + "".join(f"{rate(cells.get((t, fusion, 'nominal'))):>22}" for t in plan.tasks))
+    print(f"\nreport: {report}\nplot:   {layout.results / 'success_rate.png'}")
+    videos = [c["video"] for c in cells.values() if c.get("video")]
+    if videos:
+        print(f"video:  {layout.results / videos[0]}")

@@ -1,0 +1,113 @@
+"""The command lines the benchmark runs, as a user would type them, and where each one writes.
+
+`Layout` names every path of a run: heavy outputs (datasets, checkpoints, lerobot-eval folders)
+under ``output``, the small per-cell result files (the ones to commit) under ``results``.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .plan import FORCE_REPLAY, FORCE_ZERO, NOISY_SENSOR, VARIANT_PREFIX, Plan
+
+BIN = Path(sys.executable).parent  # the console scripts of this environment
+
+
+@dataclass(frozen=True)
+class Layout:
+    output: Path
+    results: Path
+
+    def dataset(self, task: str) -> Path:
+        return self.output / "data" / task
+
+    def force_traces(self, task: str) -> Path:
+        return self.output / "data" / f"{task}_force_traces.npy"
+
+    @property
+    def tokenizer(self) -> Path:
+        return self.output / "tokenizer"
+
+    def train_dir(self, task: str, fusion: str) -> Path:
+        return self.output / "train" / task / fusion
+
+    def checkpoint(self, task: str, fusion: str) -> Path:
+        return self.train_dir(task, fusion) / "checkpoints" / "last" / "pretrained_model"
+
+    def eval_dir(self, task: str, fusion: str, condition: str) -> Path:
+        return self.output / "eval" / task / fusion / condition
+
+    def cell_result(self, task: str, fusion: str, condition: str) -> Path:
+        return self.results / "cells" / f"{task}__{fusion}__{condition}.json"
+
+    def stage_record(self, stage: str) -> Path:
+        """The marker a finished stage leaves (its wall time), under ``output``."""
+        return self.output / "stages" / f"{stage.replace('/', '__')}.json"
+
+    def log(self, stage: str) -> Path:
+        return self.output / "logs" / f"{stage.replace('/', '__')}.log"
+
+
+def record_argv(plan: Plan, layout: Layout, task: str) -> list[str]:
+    return [
+        str(BIN / "forcesim-record"), "--task", task, "--episodes", str(plan.record.episodes),
+        "--root", str(layout.dataset(task)), "--seed", str(plan.record.seed), "--image-size", str(plan.image_size),
+        "--repo-id", f"local/forcesim_{task}",
+    ]  # fmt: skip
+
+
+def tokenizer_argv(plan: Plan, layout: Layout) -> list[str]:
+    datasets = [arg for task in plan.tasks for arg in ("--dataset-root", str(layout.dataset(task)))]
+    return [str(BIN / "force-adapter-build-tokenizer"), *datasets, "--output", str(layout.tokenizer)]
+
+
+def train_argv(plan: Plan, layout: Layout, task: str, fusion: str, device: str) -> list[str]:
+    """A fresh ``lerobot-train`` of one fusion on one task's recorded dataset."""
+    policy = {
+        "type": plan.policy_type, "force_adapter.fusion": fusion, "tokenizer": str(layout.tokenizer),
+        "device": device, "push_to_hub": "false", **plan.train.policy,
+    }  # fmt: skip
+    return [
+        str(BIN / "lerobot-train"),
+        *(f"--policy.{key}={_cli_value(value)}" for key, value in policy.items()),
+        f"--dataset.repo_id=local/forcesim_{task}", f"--dataset.root={layout.dataset(task)}",
+        "--dataset.video_backend=pyav", f"--batch_size={plan.train.batch_size}", f"--steps={plan.train.steps}",
+        f"--save_freq={plan.train.save_freq}", f"--log_freq={plan.train.log_freq}", f"--seed={plan.train.seed}",
+        "--num_workers=0", "--wandb.enable=false", f"--output_dir={layout.train_dir(task, fusion)}",
+    ]  # fmt: skip
+
+
+def resume_argv(layout: Layout, task: str, fusion: str) -> list[str]:
+    """``lerobot-train --resume=true`` from the run's last checkpoint."""
+    config = layout.checkpoint(task, fusion) / "train_config.json"
+    return [str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true"]
+
+
+def eval_argv(plan: Plan, layout: Layout, task: str, fusion: str, condition: str, device: str) -> list[str]:
+    """``lerobot-eval`` of one trained policy under one condition, with the env's metrics file."""
+    folder = layout.eval_dir(task, fusion, condition)
+    env = {"type": "forcesim", "task": task, "image_size": plan.image_size, "metrics_path": folder / "metrics.jsonl"}
+    if condition == FORCE_ZERO:
+        env["force_override"] = "zero"
+    elif condition == FORCE_REPLAY:
+        env["force_override"] = layout.force_traces(task)
+    elif condition == NOISY_SENSOR:
+        env |= {f"sensor.{name}": value for name, value in plan.eval.noisy_sensor.items()}
+    elif condition.startswith(VARIANT_PREFIX):
+        env["variant"] = condition.removeprefix(VARIANT_PREFIX)
+    return [
+        str(BIN / "lerobot-eval"), f"--policy.path={layout.checkpoint(task, fusion)}", f"--policy.device={device}",
+        *(f"--env.{key}={value}" for key, value in env.items()),
+        f"--eval.n_episodes={plan.eval.episodes}", f"--eval.batch_size={plan.eval.batch_size}",
+        "--eval.use_async_envs=false", f"--seed={plan.eval.seed}", f"--output_dir={folder / 'lerobot'}",
+    ]  # fmt: skip
+
+
+def _cli_value(value: object) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list | tuple):
+        return f"[{','.join(map(str, value))}]"
+    return str(value)

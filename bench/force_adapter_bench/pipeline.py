@@ -1,0 +1,198 @@
+"""The benchmark's stages for a plan, with what makes each one resumable.
+
+    record/<task>                    forcesim-record, then the episodes' force traces (.npy) for replay
+    tokenizer                        force-adapter-build-tokenizer over the recorded tasks
+    train/<task>/<fusion>            lerobot-train, or lerobot-train --resume=true from its last checkpoint
+    eval/<task>/<fusion>/<condition> lerobot-eval, then the cell's result file
+
+Only what an unfinished cell needs is run: a cell whose result file exists is finished (also on
+a fresh machine, where the result files are all that was kept), a training or a recording is
+needed only by unfinished cells. A stage cut off leaves no marker: a recording or an evaluation
+starts again from nothing, a training continues from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import commands
+from .cells import summarize_eval
+from .commands import Layout
+from .plan import FORCE_REPLAY, Plan
+from .scheduler import ProcessRunner, Stage, StageFailed
+
+PLAN_FILE = "plan.toml"
+
+
+def claim_folder(folder: Path, plan: Plan) -> None:
+    """Make ``folder`` this plan's, or refuse it if another plan's results are there."""
+    folder.mkdir(parents=True, exist_ok=True)
+    stored = folder / PLAN_FILE
+    if stored.is_file():
+        from .plan import parse_plan
+
+        if parse_plan(stored.read_text()).digest != plan.digest:
+            raise ValueError(
+                f"{folder} holds the results of a different plan ({stored}); use another folder, "
+                "or the plan that made it"
+            )
+    else:
+        stored.write_text(plan.source)
+
+
+def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str) -> list[Stage]:
+    """Every stage of ``plan``, in dependency order; those nothing unfinished needs do nothing."""
+    evals: list[Stage] = []
+    trains: set[tuple[str, str]] = set()
+    replays: set[str] = set()
+    for task, fusion, condition in plan.cells():
+        if layout.cell_result(task, fusion, condition).is_file():
+            continue
+        trains.add((task, fusion))
+        replays |= {task} if condition == FORCE_REPLAY else set()
+        evals.append(Stage(
+            f"eval/{task}/{fusion}/{condition}",
+            lambda t=task, f=fusion, c=condition: _evaluate(plan, layout, runner, device, t, f, c),
+            needs=(f"train/{task}/{fusion}", f"record/{task}"),
+        ))  # fmt: skip
+    untrained = {tf for tf in trains if not _finished(layout, f"train/{tf[0]}/{tf[1]}")}
+    recorded = set(plan.tasks) if untrained else replays  # the tokenizer covers every task of the plan
+    records = [f"record/{task}" for task in plan.tasks]
+    stages = [
+        Stage(name, (lambda t=task: _record(plan, layout, runner, t)) if task in recorded else _nothing)
+        for name, task in zip(records, plan.tasks)
+    ]
+    stages.append(Stage("tokenizer", (lambda: _tokenizer(plan, layout, runner)) if untrained else _nothing, tuple(records)))
+    for task, fusion in sorted(trains):
+        work = (lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)) if (task, fusion) in untrained else _nothing
+        stages.append(Stage(f"train/{task}/{fusion}", work, needs=(f"record/{task}", "tokenizer")))
+    return stages + evals
+
+
+def _nothing() -> None:
+    """The work of a stage that is finished, or that no unfinished cell needs."""
+
+
+def _finished(layout: Layout, stage: str) -> bool:
+    return layout.stage_record(stage).is_file()
+
+
+def _mark(layout: Layout, stage: str, **details: Any) -> None:
+    path = layout.stage_record(stage)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(details, indent=2))
+
+
+def _record(plan: Plan, layout: Layout, runner: ProcessRunner, task: str) -> None:
+    stage = f"record/{task}"
+    if _finished(layout, stage):
+        return
+    root = layout.dataset(task)
+    if root.exists():  # an interrupted recording: recording is reproducible, so start it again
+        shutil.rmtree(root)
+    start = time.perf_counter()
+    runner.run(commands.record_argv(plan, layout, task), layout.log(stage))
+    episodes = write_force_traces(root, layout.force_traces(task))
+    _mark(layout, stage, wall_s=time.perf_counter() - start, episodes=episodes)
+
+
+def write_force_traces(dataset_root: Path, path: Path) -> int:
+    """Save each recorded episode's force readings as [episodes, steps, 6] (shorter ones repeat their last)."""
+    import pandas as pd
+
+    frames = pd.concat(pd.read_parquet(p, columns=["episode_index", "observation.force"])
+                       for p in sorted((dataset_root / "data").rglob("*.parquet")))  # fmt: skip
+    traces = [np.stack(group["observation.force"].to_numpy()) for _, group in frames.groupby("episode_index")]
+    length = max(len(trace) for trace in traces)
+    padded = np.stack([np.concatenate([t, np.repeat(t[-1:], length - len(t), axis=0)]) for t in traces])
+    np.save(path, padded.astype(np.float32))
+    return len(traces)
+
+
+def _tokenizer(plan: Plan, layout: Layout, runner: ProcessRunner) -> None:
+    if _finished(layout, "tokenizer"):
+        return
+    start = time.perf_counter()
+    runner.run(commands.tokenizer_argv(plan, layout), layout.log("tokenizer"))
+    _mark(layout, "tokenizer", wall_s=time.perf_counter() - start)
+
+
+def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task: str, fusion: str) -> None:
+    stage = f"train/{task}/{fusion}"
+    folder, checkpoint = layout.train_dir(task, fusion), layout.checkpoint(task, fusion)
+    partial = layout.stage_record(stage).with_suffix(".partial.json")
+    spent = json.loads(partial.read_text())["wall_s"] if partial.is_file() else 0.0
+    if checkpoint.is_dir():
+        argv = commands.resume_argv(layout, task, fusion)
+    else:
+        if folder.exists():  # started but never checkpointed: lerobot-train refuses an existing folder
+            shutil.rmtree(folder)
+        argv = commands.train_argv(plan, layout, task, fusion, device)
+    start = time.perf_counter()
+    try:
+        runner.run(argv, layout.log(stage))
+    finally:
+        partial.parent.mkdir(parents=True, exist_ok=True)
+        partial.write_text(json.dumps({"wall_s": spent + time.perf_counter() - start}))
+    step = trained_steps(checkpoint)
+    if step != plan.train.steps:
+        raise StageFailed(f"{stage} ended at step {step}, not {plan.train.steps}; see {layout.log(stage)}")
+    _mark(layout, stage, wall_s=spent + time.perf_counter() - start, steps=step, parameters=_parameters(checkpoint))
+    partial.unlink()
+
+
+def trained_steps(checkpoint: Path) -> int | None:
+    """The step of a lerobot-train checkpoint (``.../checkpoints/<step>/pretrained_model``), None if absent."""
+    state = checkpoint.parent / "training_state" / "training_step.json"
+    return json.loads(state.read_text())["step"] if state.is_file() else None
+
+
+def _parameters(checkpoint: Path) -> int:
+    from safetensors import safe_open
+
+    with safe_open(checkpoint / "model.safetensors", "pt") as weights:
+        return sum(
+            int(np.prod(weights.get_slice(k).get_shape())) for k in weights.keys() if not k.startswith("training_rng.")
+        )
+
+
+def _evaluate(
+    plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task: str, fusion: str, condition: str
+) -> None:
+    stage = f"eval/{task}/{fusion}/{condition}"
+    folder = layout.eval_dir(task, fusion, condition)
+    if folder.exists():  # an interrupted evaluation: its metrics file may hold a part of the episodes
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    start = time.perf_counter()
+    runner.run(commands.eval_argv(plan, layout, task, fusion, condition, device), layout.log(stage))
+    seeds = list(range(plan.eval.seed, plan.eval.seed + plan.eval.episodes))
+    summary = summarize_eval(folder / "lerobot" / "eval_info.json", folder / "metrics.jsonl", seeds)
+    train = json.loads(layout.stage_record(f"train/{task}/{fusion}").read_text())
+    result = {
+        "task": task, "fusion": fusion, "condition": condition, **summary,
+        "parameters": train["parameters"], "train_wall_s": train["wall_s"], "eval_wall_s": time.perf_counter() - start,
+        "video": _keep_video(folder, layout, stage),
+    }  # fmt: skip
+    path = layout.cell_result(task, fusion, condition)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scratch = path.with_suffix(".tmp")
+    scratch.write_text(json.dumps(result, indent=2))
+    scratch.replace(path)  # a result file is whole or absent
+
+
+def _keep_video(folder: Path, layout: Layout, stage: str) -> str | None:
+    """Copy the cell's first rollout video next to the results; its path relative to them."""
+    videos = sorted((folder / "lerobot" / "videos").rglob("*.mp4"))
+    if not videos:
+        return None
+    target = layout.results / "videos" / f"{stage.removeprefix('eval/').replace('/', '__')}.mp4"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(videos[0], target)
+    return str(target.relative_to(layout.results))

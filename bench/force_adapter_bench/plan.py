@@ -1,0 +1,186 @@
+"""The plan: what one benchmark run records, trains and evaluates, read from a TOML file.
+
+A plan names the tasks, the fusions to compare (``--policy.force_adapter.fusion``), the image
+size, how many expert episodes to record, the training (steps, batch, the policy's size and
+optimizer fields as ``--policy.<name>``) and the evaluation (episodes, seeds, which extra
+conditions). Every key is checked: an unknown key, task, variant or fusion is an error naming it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from force_adapter.config import FUSIONS
+from lerobot_env_forcesim.tasks import TASKS
+
+READS_FORCE = tuple(f for f in FUSIONS if f != "none")
+NOMINAL, FORCE_ZERO, FORCE_REPLAY, NOISY_SENSOR = "nominal", "force_zero", "force_replay", "noisy_sensor"
+VARIANT_PREFIX = "variant_"
+
+
+@dataclass(frozen=True)
+class RecordPlan:
+    episodes: int = 50
+    seed: int = 0  # attempt k uses seed + k, at most 3 x episodes attempts (forcesim-record's cap)
+
+
+@dataclass(frozen=True)
+class TrainPlan:
+    steps: int = 4000
+    batch_size: int = 16
+    save_freq: int = 500
+    log_freq: int = 100
+    seed: int = 1000
+    policy: dict[str, Any] = field(default_factory=dict)  # --policy.<name>=<value>
+
+
+@dataclass(frozen=True)
+class EvalPlan:
+    episodes: int = 50
+    batch_size: int = 10
+    seed: int = 100_000  # episode i uses seed + i
+    sensitivity: bool = True  # force zeroed / replaced by another episode's, for policies that read it
+    generalization: bool = False  # every non-default variant of each task
+    noisy_sensor: dict[str, float] = field(default_factory=dict)  # --env.sensor.<name>=<value>; empty: skipped
+
+
+@dataclass(frozen=True)
+class Plan:
+    name: str
+    tasks: tuple[str, ...]
+    fusions: tuple[str, ...]
+    policy_type: str = "pi0_force"
+    image_size: int = 64
+    record: RecordPlan = field(default_factory=RecordPlan)
+    train: TrainPlan = field(default_factory=TrainPlan)
+    eval: EvalPlan = field(default_factory=EvalPlan)
+    source: str = field(default="", compare=False, repr=False)  # the TOML text
+
+    @property
+    def digest(self) -> str:
+        """A fingerprint of what the plan computes (the TOML's content), to refuse mixing plans in one folder."""
+        return hashlib.sha256(repr(self).encode()).hexdigest()[:16]
+
+    def conditions(self, task: str, fusion: str) -> list[str]:
+        """The evaluation conditions of one trained policy."""
+        conditions = [NOMINAL]
+        if self.eval.sensitivity and fusion in READS_FORCE:
+            conditions += [FORCE_ZERO, FORCE_REPLAY]
+        if self.eval.generalization:
+            conditions += [VARIANT_PREFIX + v for v in TASKS[task].variants() if v != "default"]
+        if self.eval.noisy_sensor:
+            conditions.append(NOISY_SENSOR)
+        return conditions
+
+    def cells(self) -> list[tuple[str, str, str]]:
+        """Every (task, fusion, condition) the plan evaluates."""
+        return [(t, f, c) for t in self.tasks for f in self.fusions for c in self.conditions(t, f)]
+
+
+def load_plan(name_or_path: str | Path) -> Plan:
+    """A shipped plan by name (``demo``, ``paper``) or a TOML file."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise FileNotFoundError(f"plan file {path} does not exist")
+        text = path.read_text()
+    else:
+        shipped = resources.files(__package__) / "plans" / f"{name_or_path}.toml"
+        if not shipped.is_file():
+            raise ValueError(f"unknown plan {str(name_or_path)!r}; shipped plans: {shipped_plans()}, or give a .toml file")
+        text = shipped.read_text()
+    return parse_plan(text)
+
+
+def shipped_plans() -> list[str]:
+    return sorted(p.name.removesuffix(".toml") for p in (resources.files(__package__) / "plans").iterdir())
+
+
+def parse_plan(text: str) -> Plan:
+    """Parse and check a plan's TOML text."""
+    data = tomllib.loads(text)
+    sections = {"record": RecordPlan, "train": TrainPlan, "eval": EvalPlan}
+    top = {f.name for f in fields(Plan)} - {"source"}
+    _check_keys("plan", data, top)
+    for key in ("name", "tasks", "fusions"):
+        if key not in data:
+            raise ValueError(f"plan: missing key {key!r}")
+    parts = {name: _section(name, cls, data.get(name, {})) for name, cls in sections.items()}
+    plan = Plan(
+        name=_typed("name", data["name"], str),
+        tasks=tuple(_typed("tasks", data["tasks"], list)),
+        fusions=tuple(_typed("fusions", data["fusions"], list)),
+        policy_type=_typed("policy_type", data.get("policy_type", "pi0_force"), str),
+        image_size=_typed("image_size", data.get("image_size", 64), int),
+        source=text,
+        **parts,
+    )
+    _validate(plan)
+    return plan
+
+
+def _section(name: str, cls: type, data: Any) -> Any:
+    if not isinstance(data, dict):
+        raise ValueError(f"plan: [{name}] must be a table, got {data!r}")
+    _check_keys(f"[{name}]", data, {f.name for f in fields(cls)})
+    for f in fields(cls):
+        if f.name in data:
+            default = getattr(cls(), f.name)
+            _typed(f"{name}.{f.name}", data[f.name], type(default))
+    return cls(**data)
+
+
+def _check_keys(where: str, data: dict, known: set[str]) -> None:
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ValueError(f"plan {where}: unknown keys {unknown}; known: {sorted(known)}")
+
+
+def _typed(name: str, value: Any, kind: type) -> Any:
+    ok = isinstance(value, kind) and not (kind is int and isinstance(value, bool))
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        ok = True
+    if not ok:
+        raise ValueError(f"plan: {name} must be a {kind.__name__}, got {value!r}")
+    return value
+
+
+def _validate(plan: Plan) -> None:
+    if not plan.tasks:
+        raise ValueError("plan: tasks must name at least one task")
+    for task in plan.tasks:
+        if task not in TASKS:
+            raise ValueError(f"plan: unknown task {task!r}; tasks: {sorted(TASKS)}")
+    if not plan.fusions:
+        raise ValueError("plan: fusions must name at least one fusion")
+    for fusion in plan.fusions:
+        if fusion not in FUSIONS:
+            raise ValueError(f"plan: unknown fusion {fusion!r}; fusions: {list(FUSIONS)}")
+    if len(set(plan.tasks)) < len(plan.tasks) or len(set(plan.fusions)) < len(plan.fusions):
+        raise ValueError(f"plan: tasks {list(plan.tasks)} and fusions {list(plan.fusions)} must not repeat")
+    positive = {
+        "image_size": plan.image_size, "record.episodes": plan.record.episodes, "train.steps": plan.train.steps,
+        "train.batch_size": plan.train.batch_size, "train.save_freq": plan.train.save_freq,
+        "train.log_freq": plan.train.log_freq, "eval.episodes": plan.eval.episodes,
+        "eval.batch_size": plan.eval.batch_size,
+    }  # fmt: skip
+    for name, value in positive.items():
+        if value <= 0:
+            raise ValueError(f"plan: {name} must be > 0, got {value}")
+    if plan.image_size < 32:
+        raise ValueError(f"plan: image_size must be >= 32 (the video encoder's minimum), got {plan.image_size}")
+    for key in ("type", "device", "tokenizer", "force_adapter.fusion", "push_to_hub"):
+        if key in plan.train.policy:
+            raise ValueError(f"plan: [train.policy] must not set {key!r}; the benchmark sets it")
+    recorded = range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes)
+    evaluated = range(plan.eval.seed, plan.eval.seed + plan.eval.episodes)
+    if recorded.start < evaluated.stop and evaluated.start < recorded.stop:
+        raise ValueError(
+            f"plan: evaluation seeds {evaluated.start}..{evaluated.stop - 1} overlap the seeds recording may use "
+            f"({recorded.start}..{recorded.stop - 1}, up to 3 x record.episodes attempts); move eval.seed"
+        )

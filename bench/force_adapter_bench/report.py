@@ -1,0 +1,251 @@
+"""The report: markdown tables in the shape of ForceVLA's, PNG plots, and one JSON of every cell.
+
+Tables: success per task and fusion with the average (the paper's Table 1), force sensitivity
+(each force-reading policy with its force zeroed and replaced by another episode's), the force
+and task measures of every nominal cell, and generalization to the variants and a noisier sensor
+(the paper's Table 3). Each rate carries its Wilson 95% interval.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, READS_FORCE, Plan
+from .stats import intervals_overlap, wilson_interval
+
+FUSION_NAMES = {"none": "pi0 (no force)", "state_concat": "pi0 + force in state", "fvlmoe": "pi0 + FVLMoE (ForceVLA)"}
+MEASURES = {
+    "insertion_depth_mm": "insertion depth (mm)", "max_stroke_fraction": "stroke fraction",
+    "wiped_fraction": "wiped fraction", "in_band_fraction": "in-band fraction",
+}  # fmt: skip
+
+
+def load_cells(results: Path) -> dict[tuple[str, str, str], dict[str, Any]]:
+    cells = {}
+    for path in sorted((results / "cells").glob("*.json")):
+        cell = json.loads(path.read_text())
+        cells[cell["task"], cell["fusion"], cell["condition"]] = cell
+    return cells
+
+
+def rate(cell: dict[str, Any] | None) -> str:
+    if cell is None:
+        return "-"
+    low, high = cell["wilson95"]
+    return f"{100 * cell['success_rate']:.0f}% [{100 * low:.0f}-{100 * high:.0f}]"
+
+
+def sensitivity_verdict(nominal: dict, zero: dict | None, replay: dict | None) -> str:
+    """Whether a policy uses the force: success must drop when its force reading is taken away."""
+    perturbed = [c for c in (zero, replay) if c is not None]
+    if not perturbed:
+        return "not measured"
+    worst = min(perturbed, key=lambda c: c["success_rate"])
+    if all(c["success_rate"] >= nominal["success_rate"] for c in perturbed):
+        return "**not using force**: success does not drop without it"
+    if not intervals_overlap(tuple(worst["wilson95"]), tuple(nominal["wilson95"])):
+        return "uses force"
+    drop = 100 * (nominal["success_rate"] - worst["success_rate"])
+    return f"inconclusive: success drops by {drop:.0f} points, within the intervals"
+
+
+def render_markdown(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> str:
+    lines = [f"# force-adapter-bench: plan `{plan.name}`", ""]
+    finished, total = sum(cell in cells for cell in plan.cells()), len(plan.cells())
+    if finished < total:
+        lines += [f"**Partial**: {finished} of {total} cells evaluated so far.", ""]
+    lines += _main_table(plan, cells) + _ordering(plan, cells) + _sensitivity(plan, cells)
+    lines += _measures(plan, cells) + _generalization(plan, cells) + _setup(plan, cells, walls, machine)
+    return "\n".join(lines) + "\n"
+
+
+def _main_table(plan: Plan, cells: dict) -> list[str]:
+    head = ["policy", *(f"`{t}`" for t in plan.tasks), "average"]
+    lines = [f"## Success rate, default variant ({plan.eval.episodes} episodes a cell, Wilson 95% interval)", ""]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for fusion in plan.fusions:
+        row = [cells.get((t, fusion, NOMINAL)) for t in plan.tasks]
+        done = [c for c in row if c is not None]
+        average = "-"
+        if len(done) == len(row):
+            k, n = sum(c["successes"] for c in done), sum(c["episodes"] for c in done)
+            low, high = wilson_interval(k, n)
+            average = f"{100 * k / n:.1f}% [{100 * low:.0f}-{100 * high:.0f}]"
+        lines.append(f"| {FUSION_NAMES.get(fusion, fusion)} | " + " | ".join(map(rate, row)) + f" | {average} |")
+    return [*lines, ""]
+
+
+def _ordering(plan: Plan, cells: dict) -> list[str]:
+    """Per task: is fvlmoe > state_concat > none, and do fvlmoe's and none's intervals separate?"""
+    if not {"fvlmoe", "none"} <= set(plan.fusions):
+        return []
+    lines = ["## The claim, per task", ""]
+    for task in plan.tasks:
+        c = {f: cells.get((task, f, NOMINAL)) for f in plan.fusions}
+        if any(v is None for v in c.values()):
+            lines.append(f"- `{task}`: not finished")
+            continue
+        order = sorted(plan.fusions, key=lambda f: -c[f]["success_rate"])
+        separated = not intervals_overlap(tuple(c["fvlmoe"]["wilson95"]), tuple(c["none"]["wilson95"]))
+        lines.append(
+            f"- `{task}`: " + " > ".join(f"{f} ({100 * c[f]['success_rate']:.0f}%)" for f in order)
+            + f"; fvlmoe and none intervals {'do not overlap' if separated else 'overlap'}"
+        )
+    return [*lines, ""]
+
+
+def _sensitivity(plan: Plan, cells: dict) -> list[str]:
+    rows = []
+    for task in plan.tasks:
+        for fusion in (f for f in plan.fusions if f in READS_FORCE):
+            nominal = cells.get((task, fusion, NOMINAL))
+            if nominal is None:
+                continue
+            zero, replay = cells.get((task, fusion, FORCE_ZERO)), cells.get((task, fusion, FORCE_REPLAY))
+            verdict = sensitivity_verdict(nominal, zero, replay)
+            rows.append(f"| `{task}` | {fusion} | {rate(nominal)} | {rate(zero)} | {rate(replay)} | {verdict} |")
+    if not rows or not plan.eval.sensitivity:
+        return []
+    return [
+        "## Force sensitivity: the same evaluation with the force reading zeroed, or replaced by another episode's",
+        "", "| task | policy | force | zeroed | another episode's | verdict |", "|---|---|---|---|---|---|",
+        *rows, "",
+    ]  # fmt: skip
+
+
+def _measures(plan: Plan, cells: dict) -> list[str]:
+    head = "| task | policy | success | mean contact force (N) | peak force (N): mean / max | time to success (s) | task measure |"
+    lines = ["## Forces and task measures, default variant", "", head, "|---|---|---|---|---|---|---|"]
+    for task in plan.tasks:
+        for fusion in plan.fusions:
+            c = cells.get((task, fusion, NOMINAL))
+            if c is None:
+                continue
+            measures = ", ".join(f"{label} {c[k]:.2f}" for k, label in MEASURES.items() if k in c)
+            tts = f"{c['time_to_success_s']:.1f}" if c["time_to_success_s"] is not None else "-"
+            lines.append(
+                f"| `{task}` | {fusion} | {rate(c)} | {c['mean_contact_force']:.1f} | "
+                f"{c['mean_peak_force']:.1f} / {c['max_peak_force']:.1f} | {tts} | {measures} |"
+            )
+    return [*lines, ""]
+
+
+def _generalization(plan: Plan, cells: dict) -> list[str]:
+    columns = sorted({(t, c) for (t, _, c) in cells if c not in (NOMINAL, FORCE_ZERO, FORCE_REPLAY)})
+    columns = [(t, c) for t in plan.tasks for (tt, c) in columns if tt == t]
+    if not columns:
+        return []
+    head = ["policy", *(f"`{t}` {c.removeprefix('variant_')}" for t, c in columns)]
+    lines = ["## Generalization: policies trained on the default variant, evaluated on the others", ""]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for fusion in plan.fusions:
+        lines.append(f"| {FUSION_NAMES.get(fusion, fusion)} | " + " | ".join(rate(cells.get((t, fusion, c))) for t, c in columns) + " |")
+    return [*lines, ""]
+
+
+def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> list[str]:
+    params = {f: c["parameters"] for (_, f, _), c in cells.items()}
+    lines = ["## Set-up", ""]
+    lines.append(f"- Parameters: " + ", ".join(f"{f} {params[f]:,}" for f in plan.fusions if f in params))
+    lines.append(
+        f"- Model and data: `{plan.policy_type}`, {plan.image_size} px cameras, {plan.record.episodes} expert "
+        f"episodes a task (seeds from {plan.record.seed}), {plan.train.steps} steps at batch {plan.train.batch_size}; "
+        f"evaluation seeds {plan.eval.seed}-{plan.eval.seed + plan.eval.episodes - 1}"
+    )
+    lines.append("- Policy fields: " + ", ".join(f"`{k}={v}`" for k, v in plan.train.policy.items()))
+    kinds: dict[str, float] = {}
+    for name, wall in walls.items():
+        kinds[name.split("/")[0]] = kinds.get(name.split("/")[0], 0.0) + wall
+    lines.append("- Wall time of the stages (summed over stages run in parallel): "
+                 + ", ".join(f"{k} {v / 60:.1f} min" for k, v in kinds.items()))  # fmt: skip
+    lines.append(f"- Machine: {machine['cpu']}, {machine['cores']} cores, one thread a process; {machine['python']}")
+    videos = [(key, c["video"]) for key, c in sorted(cells.items()) if c.get("video")]
+    if videos:
+        lines += ["", "Rollout videos (the first episode of each cell): " + ", ".join(
+            f"[{t}/{f}/{c}]({v})" for (t, f, c), v in videos)]  # fmt: skip
+    return [*lines, ""]
+
+
+def machine() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        cpu = next((ln.split(":", 1)[1].strip() for ln in cpuinfo.read_text().splitlines() if ln.startswith("model name")), cpu)
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": f"Python {platform.python_version()}"}
+
+
+def plot(plan: Plan, cells: dict, folder: Path) -> list[Path]:
+    """success_rate.png (nominal and other conditions, with interval bars) and peak_force.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells)))
+    groups = [(t, c) for t in plan.tasks for c in conditions if any((t, f, c) in cells for f in plan.fusions)]
+    if not groups:
+        return []
+    paths = []
+    for name, value, ylabel in (
+        ("success_rate.png", lambda c: 100 * c["success_rate"], "success (%)"),
+        ("peak_force.png", lambda c: c["mean_peak_force"], "mean peak force (N)"),
+    ):
+        fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(groups)), 3.5))
+        width = 0.8 / len(plan.fusions)
+        for i, fusion in enumerate(plan.fusions):
+            xs, ys, errors = [], [], [[], []]
+            for x, (task, condition) in enumerate(groups):
+                cell = cells.get((task, fusion, condition))
+                if cell is None:
+                    continue
+                xs.append(x + (i - (len(plan.fusions) - 1) / 2) * width)
+                ys.append(value(cell))
+                low, high = (100 * cell["wilson95"][0], 100 * cell["wilson95"][1]) if name == "success_rate.png" else (ys[-1], ys[-1])
+                errors[0].append(ys[-1] - low)
+                errors[1].append(high - ys[-1])
+            ax.bar(xs, ys, width, yerr=errors if name == "success_rate.png" else None, capsize=2, label=fusion)
+        ax.set_xticks(range(len(groups)), [f"{t}\n{c}" for t, c in groups], fontsize=7, rotation=30 if len(groups) > 6 else 0)
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = folder / name
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def stage_walls(stages: Path, cells: dict) -> dict[str, float]:
+    """Wall seconds per stage: recordings and the tokenizer from their markers under ``stages`` (if this
+    machine ran them), trainings and evaluations from the cells' result files (which are kept)."""
+    walls = {}
+    for marker in sorted(stages.glob("*.json")) if stages.is_dir() else []:
+        name = marker.name.removesuffix(".json").replace("__", "/")
+        if name.startswith(("record/", "tokenizer")):
+            walls[name] = json.loads(marker.read_text())["wall_s"]
+    for (task, fusion, condition), cell in sorted(cells.items()):
+        walls[f"train/{task}/{fusion}"] = cell["train_wall_s"]
+        walls[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
+    return walls
+
+
+def write_report(plan: Plan, results: Path, stages: Path) -> Path:
+    """Write report.md, results.json and the plots into ``results``; returns the report's path."""
+    cells = load_cells(results)
+    walls = stage_walls(stages, cells)
+    info = machine()
+    results.mkdir(parents=True, exist_ok=True)
+    plot(plan, cells, results)
+    (results / "results.json").write_text(json.dumps({
+        "plan": plan.name, "machine": info, "stage_wall_s": walls,
+        "cells": [cells[key] for key in sorted(cells)],
+    }, indent=2))  # fmt: skip
+    path = results / "report.md"
+    text = render_markdown(plan, cells, walls, info)
+    text += "\n![success](success_rate.png)\n\n![peak force](peak_force.png)\n" if cells else ""
+    path.write_text(text)
+    return path

@@ -1,0 +1,63 @@
+"""The command lines the benchmark runs: a user's lerobot-train / lerobot-eval / forcesim-record calls."""
+
+from pathlib import Path
+
+from force_adapter_bench.commands import Layout, eval_argv, record_argv, resume_argv, train_argv
+from force_adapter_bench.plan import parse_plan
+
+PLAN = parse_plan(
+    'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\nimage_size = 48\n'
+    "[record]\nepisodes = 3\nseed = 7\n[train]\nsteps = 9\nbatch_size = 2\n"
+    "[train.policy]\nvlm_width = 64\nimage_resolution = [48, 48]\n"
+    "[eval]\nepisodes = 4\nseed = 500\nnoisy_sensor = {force_noise = 0.5}\n"
+)
+LAYOUT = Layout(Path("/o"), Path("/r"))
+
+
+def flags(argv):
+    return dict(arg.removeprefix("--").split("=", 1) for arg in argv[1:] if arg.startswith("--") and "=" in arg)
+
+
+def test_training_differs_between_fusions_only_by_the_fusion_flag():
+    none, fvlmoe = (train_argv(PLAN, LAYOUT, "press_pump", f, "cpu") for f in ("none", "fvlmoe"))
+    assert Path(none[0]).name == "lerobot-train"
+    assert {a for a in none if "fusion" not in a and "output_dir" not in a} == {
+        a for a in fvlmoe if "fusion" not in a and "output_dir" not in a
+    }
+    f = flags(fvlmoe)
+    assert f["policy.type"] == "pi0_force" and f["policy.force_adapter.fusion"] == "fvlmoe"
+    assert f["policy.tokenizer"] == "/o/tokenizer" and f["policy.vlm_width"] == "64"
+    assert f["policy.image_resolution"] == "[48,48]" and f["dataset.root"] == "/o/data/press_pump"
+    assert f["dataset.video_backend"] == "pyav" and f["steps"] == "9" and f["batch_size"] == "2"
+    assert f["output_dir"] == "/o/train/press_pump/fvlmoe"
+
+
+def test_resume_points_at_the_last_checkpoint():
+    assert flags(resume_argv(LAYOUT, "press_pump", "none")) == {
+        "config_path": "/o/train/press_pump/none/checkpoints/last/pretrained_model/train_config.json",
+        "resume": "true",
+    }
+
+
+def test_each_condition_changes_only_its_env_flag():
+    base = flags(eval_argv(PLAN, LAYOUT, "press_pump", "fvlmoe", "nominal", "cuda"))
+    assert base["policy.path"] == "/o/train/press_pump/fvlmoe/checkpoints/last/pretrained_model"
+    assert base["policy.device"] == "cuda" and base["seed"] == "500" and base["eval.n_episodes"] == "4"
+    assert base["env.metrics_path"] == "/o/eval/press_pump/fvlmoe/nominal/metrics.jsonl"
+    expected = {
+        "force_zero": {"env.force_override": "zero"},
+        "force_replay": {"env.force_override": "/o/data/press_pump_force_traces.npy"},
+        "noisy_sensor": {"env.sensor.force_noise": "0.5"},
+        "variant_high": {"env.variant": "high"},
+    }
+    per_cell = {"env.metrics_path", "output_dir"}  # the cell's own folder
+    for condition, extra in expected.items():
+        f = flags(eval_argv(PLAN, LAYOUT, "press_pump", "fvlmoe", condition, "cuda"))
+        assert f["output_dir"] == f"/o/eval/press_pump/fvlmoe/{condition}/lerobot"
+        assert {k: v for k, v in f.items() if base.get(k) != v and k not in per_cell} == extra, condition
+
+
+def test_recording_uses_the_plan_seed_and_size():
+    f = dict(zip(record_argv(PLAN, LAYOUT, "press_pump")[1::2], record_argv(PLAN, LAYOUT, "press_pump")[2::2]))
+    assert f == {"--task": "press_pump", "--episodes": "3", "--root": "/o/data/press_pump", "--seed": "7",
+                 "--image-size": "48", "--repo-id": "local/forcesim_press_pump"}  # fmt: skip

@@ -1,0 +1,97 @@
+"""What a run does: only the stages unfinished cells need, in dependency order, refusing another plan's folder."""
+
+import json
+import threading
+import time
+
+import pytest
+from force_adapter_bench.commands import Layout
+from force_adapter_bench.pipeline import build_stages, claim_folder, write_force_traces
+from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.scheduler import ProcessRunner, Stage, StageFailed, run_stages
+
+PLAN = parse_plan('name = "t"\ntasks = ["press_pump", "wipe_board"]\nfusions = ["none", "fvlmoe"]\n')
+
+
+def to_run(stages):
+    return [s.name for s in stages if s.work.__name__ != "_nothing"]
+
+
+def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
+    layout = Layout(tmp_path / "o", tmp_path / "r")
+    runner = ProcessRunner({})
+    stages = build_stages(PLAN, layout, runner, "cpu")
+    assert len(to_run(stages)) == 2 + 1 + 4 + len(PLAN.cells())
+    names = [s.name for s in stages]
+    for stage in stages:  # dependency order
+        assert all(names.index(n) < names.index(stage.name) for n in stage.needs)
+    for condition in ("nominal", "force_zero", "force_replay"):
+        path = layout.cell_result("wipe_board", "fvlmoe", condition)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("{}")
+    left = to_run(build_stages(PLAN, layout, runner, "cpu"))
+    assert "train/wipe_board/fvlmoe" not in left and "eval/wipe_board/fvlmoe/nominal" not in left
+    assert {"record/wipe_board", "tokenizer", "train/wipe_board/none"} <= set(left)
+
+
+def test_when_every_training_is_finished_only_evaluations_and_replay_recordings_run(tmp_path):
+    layout = Layout(tmp_path / "o", tmp_path / "r")
+    for task, fusion in [(t, f) for t in PLAN.tasks for f in PLAN.fusions]:
+        marker = layout.stage_record(f"train/{task}/{fusion}")
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.write_text(json.dumps({"wall_s": 1.0, "steps": 4000, "parameters": 5}))
+    left = to_run(build_stages(PLAN, layout, ProcessRunner({}), "cpu"))
+    assert not any(n.startswith(("train/", "tokenizer")) for n in left)
+    assert {"record/press_pump", "record/wipe_board"} <= set(left)  # the replayed force traces
+
+
+def test_a_folder_of_another_plan_is_refused(tmp_path):
+    claim_folder(tmp_path, PLAN)
+    claim_folder(tmp_path, PLAN)  # the same plan again: fine
+    other = parse_plan(PLAN.source.replace('"none", ', ""))
+    with pytest.raises(ValueError, match="holds the results of a different plan"):
+        claim_folder(tmp_path, other)
+
+
+def test_stages_run_after_what_they_need_and_at_most_jobs_at_once():
+    order, active, peak = [], [0], [0]
+    lock = threading.Lock()
+
+    def work(name):
+        def run():
+            with lock:
+                active[0] += 1
+                peak[0] = max(peak[0], active[0])
+            time.sleep(0.05)
+            with lock:
+                active[0] -= 1
+                order.append(name)
+        return run
+
+    stages = [Stage("a", work("a")), Stage("b", work("b")), Stage("c", work("c"), needs=("a", "b")),
+              Stage("d", work("d"), needs=("a",)), Stage("e", work("e"), needs=("c", "d"))]  # fmt: skip
+    walls = run_stages(stages, jobs=2, runner=ProcessRunner({}), progress=False)
+    assert peak[0] == 2 and order[-1] == "e" and order.index("c") > max(order.index("a"), order.index("b"))
+    assert set(walls) == set("abcde") and all(w >= 0.05 for w in walls.values())
+
+
+def test_a_failing_stage_stops_the_run_and_names_its_log(tmp_path):
+    runner = ProcessRunner({"PATH": "/usr/bin:/bin"})
+    ran = []
+    stages = [Stage("a", lambda: runner.run(["false"], tmp_path / "a.log")), Stage("b", lambda: ran.append(1), ("a",))]
+    with pytest.raises(StageFailed, match=f"false exited with 1; see {tmp_path / 'a.log'}"):
+        run_stages(stages, jobs=2, runner=runner, progress=False)
+    assert not ran and (tmp_path / "a.log").read_text().startswith("$ false")
+
+
+def test_force_traces_are_one_per_recorded_episode(tmp_path):
+    import numpy as np
+    import pandas as pd
+
+    (tmp_path / "data" / "chunk-000").mkdir(parents=True)
+    frames = pd.DataFrame({"episode_index": [0, 0, 0, 1, 1],
+                           "observation.force": [np.full(6, v, np.float32) for v in (1, 2, 3, 7, 8)]})  # fmt: skip
+    frames.to_parquet(tmp_path / "data" / "chunk-000" / "file-000.parquet")
+    assert write_force_traces(tmp_path, tmp_path / "t.npy") == 2
+    traces = np.load(tmp_path / "t.npy")
+    assert traces.shape == (2, 3, 6) and traces[1, :, 0].tolist() == [7, 8, 8]

@@ -1,0 +1,50 @@
+"""Plans: the shipped ones load, and every bad key, task, variant, fusion or seed range is refused by name."""
+
+import pytest
+from force_adapter_bench.plan import FORCE_REPLAY, FORCE_ZERO, NOISY_SENSOR, NOMINAL, load_plan, parse_plan
+
+MINIMAL = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
+
+
+def test_the_shipped_plans_load_and_keep_evaluation_seeds_apart_from_recorded_ones():
+    demo, paper = load_plan("demo"), load_plan("paper")
+    assert demo.tasks == ("press_pump",) and demo.fusions == ("none", "fvlmoe")
+    assert set(paper.tasks) == {"insert_plug", "press_pump", "wipe_board"}
+    assert set(paper.fusions) == {"none", "state_concat", "fvlmoe"}
+    assert paper.record.episodes >= 50 and paper.eval.episodes >= 50
+    for plan in (demo, paper):
+        assert plan.eval.seed >= plan.record.seed + 3 * plan.record.episodes
+
+
+def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_generalization():
+    plan = parse_plan(MINIMAL + "[eval]\ngeneralization = true\nnoisy_sensor = {force_noise = 0.5}\n")
+    assert plan.conditions("press_pump", "none") == [NOMINAL, "variant_high", "variant_occluded", NOISY_SENSOR]
+    assert plan.conditions("press_pump", "fvlmoe")[:3] == [NOMINAL, FORCE_ZERO, FORCE_REPLAY]
+    assert len(plan.cells()) == 4 + 6
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('name = "t"\ntasks = ["peel_cucumber"]\nfusions = ["none"]\n', "unknown task 'peel_cucumber'; tasks: "),
+        ('name = "t"\ntasks = ["press_pump"]\nfusions = ["film"]\n', "unknown fusion 'film'; fusions: "),
+        (MINIMAL + "colour = 1\n", r"plan plan: unknown keys \['colour'\]"),
+        (MINIMAL + "[train]\nstep = 3\n", r"plan \[train\]: unknown keys \['step'\]"),
+        (MINIMAL + "[train]\nsteps = 'many'\n", "train.steps must be a int, got 'many'"),
+        (MINIMAL + "[eval]\nepisodes = 0\n", "eval.episodes must be > 0, got 0"),
+        (MINIMAL + "image_size = 16\n", "image_size must be >= 32"),
+        (MINIMAL + "[eval]\nseed = 10\n", "evaluation seeds 10..59 overlap the seeds recording may use"),
+        (MINIMAL + "[train.policy]\ndevice = 'cuda'\n", "must not set 'device'"),
+        ('name = "t"\ntasks = ["press_pump"]\n', "missing key 'fusions'"),
+    ],
+)
+def test_bad_plans_are_refused_naming_the_field(text, message):
+    with pytest.raises(ValueError, match=message):
+        parse_plan(text)
+
+
+def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown plan 'nope'; shipped plans: \['demo', 'paper'"):
+        load_plan("nope")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        load_plan(tmp_path / "missing.toml")

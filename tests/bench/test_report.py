@@ -1,0 +1,88 @@
+"""Cell results from lerobot-eval's file and the simulator's metrics file; the report rendered on fixtures."""
+
+import json
+
+import pytest
+from force_adapter_bench.cells import summarize_eval
+from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.report import load_cells, render_markdown, sensitivity_verdict, write_report
+from force_adapter_bench.stats import wilson_interval
+
+PLAN = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n[eval]\nepisodes = 4\n')
+
+
+def write_eval(folder, successes, seeds, **changes):
+    folder.mkdir(parents=True, exist_ok=True)
+    info = {"per_task": [{"metrics": {"successes": successes}}]}
+    (folder / "eval_info.json").write_text(json.dumps(info))
+    lines = []
+    for i, (seed, ok) in enumerate(zip(seeds, successes)):
+        row = {"seed": seed, "is_success": ok, "unstable": False, "time_s": 2.0 + i, "peak_force": 10.0 + i,
+               "mean_contact_force": 4.0, "max_stroke_fraction": 1.0 if ok else 0.5, **changes}  # fmt: skip
+        lines.append(json.dumps(row))
+    (folder / "metrics.jsonl").write_text("\n".join(reversed(lines)) + "\n")  # parallel envs: any order
+
+
+def test_a_cell_joins_successes_and_metrics_on_seed(tmp_path):
+    write_eval(tmp_path, [True, False, True, True], [5, 6, 7, 8])
+    cell = summarize_eval(tmp_path / "eval_info.json", tmp_path / "metrics.jsonl", [5, 6, 7, 8])
+    assert cell["successes"] == 3 and cell["success_rate"] == 0.75
+    assert cell["wilson95"] == list(wilson_interval(3, 4))
+    assert cell["time_to_success_s"] == pytest.approx((2 + 4 + 5) / 3)
+    assert cell["mean_peak_force"] == 11.5 and cell["max_peak_force"] == 13.0
+    assert cell["max_stroke_fraction"] == pytest.approx(3.5 / 4) and "wiped_fraction" not in cell
+
+
+def test_missing_or_disagreeing_episodes_are_refused(tmp_path):
+    write_eval(tmp_path, [True, False], [5, 6])
+    with pytest.raises(ValueError, match=r"has no line for seeds \[7\]"):
+        summarize_eval(tmp_path / "eval_info.json", tmp_path / "metrics.jsonl", [5, 7])
+    with pytest.raises(ValueError, match="has 2 episodes, expected 3"):
+        summarize_eval(tmp_path / "eval_info.json", tmp_path / "metrics.jsonl", [5, 6, 7])
+    write_eval(tmp_path, [True, False], [5, 6], is_success=True)
+    with pytest.raises(ValueError, match=r"disagree on the success of seeds \[6\]"):
+        summarize_eval(tmp_path / "eval_info.json", tmp_path / "metrics.jsonl", [5, 6])
+
+
+def cell(task, fusion, condition, k, n=4, **extra):
+    low, high = wilson_interval(k, n)
+    return {"task": task, "fusion": fusion, "condition": condition, "episodes": n, "successes": k,
+            "success_rate": k / n, "wilson95": [low, high], "mean_contact_force": 5.0, "mean_peak_force": 12.0,
+            "max_peak_force": 20.0, "time_to_success_s": 3.0 if k else None, "parameters": 1000 + 10 * k,
+            "train_wall_s": 60.0, "eval_wall_s": 6.0, "video": None, **extra}  # fmt: skip
+
+
+def test_the_verdict_says_when_a_policy_does_not_use_force():
+    nominal = cell("p", "fvlmoe", "nominal", 20, 20)
+    assert sensitivity_verdict(nominal, cell("p", "fvlmoe", "z", 20, 20), cell("p", "fvlmoe", "r", 20, 20)).startswith(
+        "**not using force**"
+    )
+    assert sensitivity_verdict(nominal, cell("p", "fvlmoe", "z", 2, 20), None) == "uses force"
+    assert sensitivity_verdict(nominal, cell("p", "fvlmoe", "z", 19, 20), None).startswith("inconclusive: success drops by 5")
+
+
+def test_the_report_renders_the_tables_and_the_plots(tmp_path):
+    cells = [cell("press_pump", "none", "nominal", 1), cell("press_pump", "fvlmoe", "nominal", 4),
+             cell("press_pump", "fvlmoe", "force_zero", 0), cell("press_pump", "fvlmoe", "force_replay", 1)]  # fmt: skip
+    for c in cells:
+        (tmp_path / "cells").mkdir(exist_ok=True)
+        (tmp_path / "cells" / f"{c['task']}__{c['fusion']}__{c['condition']}.json").write_text(json.dumps(c))
+    text = render_markdown(PLAN, load_cells(tmp_path), {"train/press_pump/none": 60.0}, {"cpu": "x", "cores": 2,
+                           "python": "3.12"})  # fmt: skip
+    assert "| pi0 (no force) | 25% [5-70] | 25.0% [5-70] |" in text
+    assert "| pi0 + FVLMoE (ForceVLA) | 100% [51-100] | 100.0% [51-100] |" in text
+    assert "- `press_pump`: fvlmoe (100%) > none (25%); fvlmoe and none intervals overlap" in text
+    assert "| `press_pump` | fvlmoe | 100% [51-100] | 0% [0-49] | 25% [5-70] | uses force |" in text
+    assert "Partial" not in text and "none 1,010, fvlmoe 1,040" in text
+    report = write_report(PLAN, tmp_path, tmp_path / "no-stages")
+    assert (tmp_path / "success_rate.png").stat().st_size > 1000 and (tmp_path / "peak_force.png").is_file()
+    assert len(json.loads((tmp_path / "results.json").read_text())["cells"]) == 4
+    assert "![success](success_rate.png)" in report.read_text()
+
+
+def test_a_partial_report_says_so(tmp_path):
+    (tmp_path / "cells").mkdir()
+    c = cell("press_pump", "none", "nominal", 1)
+    (tmp_path / "cells" / "press_pump__none__nominal.json").write_text(json.dumps(c))
+    text = render_markdown(PLAN, load_cells(tmp_path), {}, {"cpu": "x", "cores": 2, "python": "3.12"})
+    assert "**Partial**: 1 of 4 cells evaluated so far." in text and "| pi0 + FVLMoE (ForceVLA) | - | - |" in text

@@ -1,0 +1,59 @@
+"""A tokenizer built from a dataset's task strings, used by pi0_force's processors without the hub."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from lerobot.processor import PolicyProcessorPipeline
+from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
+from lerobot_policy_pi0_force.tokenizer import build_tokenizer, main
+from offline_assets import TASK, make_force_dataset
+from test_modeling_pi0_force import force_config
+from test_processor_pi0_force import STATS
+from transformers import AutoTokenizer
+
+BIN = Path(sys.executable).parent
+
+
+def test_the_command_covers_every_task_word(tmp_path):
+    make_force_dataset(tmp_path / "data", episodes=1)
+    done = subprocess.run(
+        [str(BIN / "force-adapter-build-tokenizer"), "--dataset-root", str(tmp_path / "data"), "--output",
+         str(tmp_path / "tok")], capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == f"wrote {tmp_path / 'tok'}: {4 + len(set(TASK.split()))} tokens"
+    tokenizer = AutoTokenizer.from_pretrained(tmp_path / "tok")
+    ids = tokenizer(TASK + "\n")["input_ids"]
+    assert len(ids) == len(TASK.split()) and tokenizer.unk_token_id not in ids
+    assert tokenizer("peel the cucumber")["input_ids"][0] == tokenizer.unk_token_id
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [(["--dataset-root", "{tmp}/none"], "is not a LeRobot dataset (no meta/info.json)"),
+     (["--extra-text", "a b c d e"], "needs 9 tokens, more than --max-vocab 8")],
+)  # fmt: skip
+def test_bad_requests_name_the_flag(tmp_path, capsys, args, message):
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    assert main([*args, "--output", str(tmp_path / "tok"), "--max-vocab", "8"]) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "tok").exists()
+
+
+def test_pi0_force_tokenizes_with_a_local_tokenizer_that_reloads_from_anywhere(tmp_path, monkeypatch):
+    build_tokenizer(["press the button until it clicks"], tmp_path / "tok")
+    monkeypatch.chdir(tmp_path)
+    config = force_config(tokenizer="tok")  # relative: stored resolved
+    assert config.tokenizer == str(tmp_path / "tok")
+    pre, _ = make_pi0_force_pre_post_processors(config, STATS)
+    batch = {"observation.force": torch.zeros(1, 6), "observation.state": torch.zeros(1, 5), "task": ["press the button"]}
+    tokens = pre(batch)["observation.language.tokens"][0]
+    assert tokens[:3].tolist() == [AutoTokenizer.from_pretrained(tmp_path / "tok").convert_tokens_to_ids(w)
+                                   for w in ("press", "the", "button")]  # fmt: skip
+    pre.save_pretrained(tmp_path / "saved")
+    monkeypatch.chdir(os.path.dirname(tmp_path))
+    reloaded = PolicyProcessorPipeline.from_pretrained(tmp_path / "saved", config_filename="policy_preprocessor.json")
+    assert torch.equal(reloaded(batch)["observation.language.tokens"][0], tokens)
