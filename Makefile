@@ -28,7 +28,7 @@ test: $(STAMP)
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests"; exit 0; fi; exit $$rc
 
 demo: $(STAMP)
-	$(BIN)/python examples/train_force_synthetic.py
+	$(BIN)/force-adapter-bench run demo
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/cost.py

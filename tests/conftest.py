@@ -1,5 +1,7 @@
 import os
+import subprocess
 import tempfile
+from pathlib import Path
 
 # Offline by construction: nothing may come from the hub. The PaliGemma tokenizer pi0's processors
 # ask for is built locally into this cache (tests/integrations/lerobot_pi0/offline_assets.py).
@@ -11,3 +13,24 @@ os.environ.setdefault("WANDB_MODE", "disabled")
 import torch
 
 torch.set_num_threads(1)  # 2-core machines: torch's default threading oversubscribes
+
+
+# Nothing the tests run may write into the work tree: run from a scratch folder (MuJoCo writes
+# MUJOCO_LOG.TXT into the working folder on a warning), and fail the session if the tree changed.
+ROOT = Path(__file__).parents[1]
+os.chdir(tempfile.mkdtemp(prefix="force-adapter-cwd-"))
+
+
+def _tree_changes() -> set[str]:
+    done = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"], capture_output=True, text=True, check=False)
+    return set(done.stdout.splitlines()) if done.returncode == 0 else set()
+
+
+_BEFORE = _tree_changes()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    written = sorted(_tree_changes() - _BEFORE)
+    if written:
+        print(f"\nthe tests wrote into the work tree: {written}")
+        session.exitstatus = 1

@@ -45,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         claim_folder(layout.results, plan)
         if args.command == "run" and args.jobs < 1:
             raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-        runner = ProcessRunner(subprocess_env(threads=1))
+        runner = ProcessRunner(subprocess_env(threads=1), cwd=layout.output)
         stages = build_stages(plan, layout, runner, getattr(args, "device", "cpu"))
         if args.command == "stages":
             for stage in stages:

@@ -24,7 +24,7 @@ import numpy as np
 from . import commands
 from .cells import summarize_eval
 from .commands import Layout
-from .plan import FORCE_REPLAY, Plan
+from .plan import FORCE_REPLAY, NOMINAL, Plan
 from .scheduler import ProcessRunner, Stage, StageFailed
 
 PLAN_FILE = "plan.toml"
@@ -65,14 +65,21 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
     recorded = set(plan.tasks) if untrained else replays  # the tokenizer covers every task of the plan
     records = [f"record/{task}" for task in plan.tasks]
     stages = [
-        Stage(name, (lambda t=task: _record(plan, layout, runner, t)) if task in recorded else _nothing)
+        Stage(name, _nothing if task not in recorded or _finished(layout, name) else (
+            lambda t=task: _record(plan, layout, runner, t)))
         for name, task in zip(records, plan.tasks)
-    ]
-    stages.append(Stage("tokenizer", (lambda: _tokenizer(plan, layout, runner)) if untrained else _nothing, tuple(records)))
-    for task, fusion in sorted(trains):
-        work = (lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)) if (task, fusion) in untrained else _nothing
-        stages.append(Stage(f"train/{task}/{fusion}", work, needs=(f"record/{task}", "tokenizer")))
-    return stages + evals
+    ]  # fmt: skip
+    tokenize = untrained and not _finished(layout, "tokenizer")
+    stages.append(Stage("tokenizer", (lambda: _tokenizer(plan, layout, runner)) if tokenize else _nothing, tuple(records)))
+    # Task by task: its trainings, then its nominal evaluations, then the others, which the scheduler
+    # prefers (in list order) to the next task's trainings: a task's comparison lands early.
+    for task in plan.tasks:
+        for fusion in (f for f in plan.fusions if (task, f) in trains):
+            work = (lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)) if (task, fusion) in untrained else _nothing
+            stages.append(Stage(f"train/{task}/{fusion}", work, needs=(f"record/{task}", "tokenizer")))
+        mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
+        stages += sorted(mine, key=lambda stage: not stage.name.endswith(f"/{NOMINAL}"))  # stable: plan order
+    return stages
 
 
 def _nothing() -> None:
@@ -91,8 +98,6 @@ def _mark(layout: Layout, stage: str, **details: Any) -> None:
 
 def _record(plan: Plan, layout: Layout, runner: ProcessRunner, task: str) -> None:
     stage = f"record/{task}"
-    if _finished(layout, stage):
-        return
     root = layout.dataset(task)
     if root.exists():  # an interrupted recording: recording is reproducible, so start it again
         shutil.rmtree(root)
@@ -116,8 +121,6 @@ def write_force_traces(dataset_root: Path, path: Path) -> int:
 
 
 def _tokenizer(plan: Plan, layout: Layout, runner: ProcessRunner) -> None:
-    if _finished(layout, "tokenizer"):
-        return
     start = time.perf_counter()
     runner.run(commands.tokenizer_argv(plan, layout), layout.log("tokenizer"))
     _mark(layout, "tokenizer", wall_s=time.perf_counter() - start)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from force_adapter.config import FUSIONS
+from lerobot_env_forcesim.sensor import SensorModel
 from lerobot_env_forcesim.tasks import TASKS
 
 READS_FORCE = tuple(f for f in FUSIONS if f != "none")
@@ -177,6 +178,11 @@ def _validate(plan: Plan) -> None:
     for key in ("type", "device", "tokenizer", "force_adapter.fusion", "push_to_hub"):
         if key in plan.train.policy:
             raise ValueError(f"plan: [train.policy] must not set {key!r}; the benchmark sets it")
+    sensor_fields = {f.name for f in fields(SensorModel)}
+    for name, value in plan.eval.noisy_sensor.items():
+        if name not in sensor_fields:
+            raise ValueError(f"plan: eval.noisy_sensor has unknown key {name!r}; SensorModel fields: {sorted(sensor_fields)}")
+        _typed(f"eval.noisy_sensor.{name}", value, float)
     recorded = range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes)
     evaluated = range(plan.eval.seed, plan.eval.seed + plan.eval.episodes)
     if recorded.start < evaluated.stop and evaluated.start < recorded.stop:

@@ -41,6 +41,7 @@ class ProcessRunner:
     """Runs the subprocesses of stages; remembers them so that Ctrl-C can interrupt them all."""
 
     env: dict[str, str]
+    cwd: Path | None = None  # the run's output folder: whatever a tool drops in its working folder stays there
     _running: set[subprocess.Popen] = field(default_factory=set)
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -51,7 +52,9 @@ class ProcessRunner:
             out.write(f"$ {' '.join(argv)}\n")
             out.flush()
             # A new session: a Ctrl-C in the terminal reaches this process only, which forwards it.
-            process = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+            process = subprocess.Popen(
+                argv, stdout=out, stderr=subprocess.STDOUT, env=self.env, cwd=self.cwd, start_new_session=True
+            )
             with self._lock:
                 self._running.add(process)
             try:
@@ -83,8 +86,9 @@ def run_stages(stages: list[Stage], jobs: int, runner: ProcessRunner, progress: 
             raise ValueError(f"stage {stage.name} needs unknown stages {missing}")
     kinds = list(dict.fromkeys(stage.kind for stage in stages))
     bars = {
-        kind: tqdm(total=sum(s.kind == kind for s in stages), desc=f"{kind:>9}", unit="stage", disable=not progress)
-        for kind in kinds
+        kind: tqdm(total=sum(s.kind == kind for s in stages), desc=f"{kind:>9}", disable=not progress, position=i,
+                   bar_format="{desc}: {n_fmt}/{total_fmt} stages |{bar:20}| {elapsed}")
+        for i, kind in enumerate(kinds)
     }
     done: set[str] = set()
     walls: dict[str, float] = {}

@@ -36,6 +36,7 @@ def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_general
         (MINIMAL + "[eval]\nseed = 10\n", "evaluation seeds 10..59 overlap the seeds recording may use"),
         (MINIMAL + "[train.policy]\ndevice = 'cuda'\n", "must not set 'device'"),
         ('name = "t"\ntasks = ["press_pump"]\n', "missing key 'fusions'"),
+        (MINIMAL + "[eval]\nnoisy_sensor = {force_nois = 1.0}\n", "eval.noisy_sensor has unknown key 'force_nois'"),
     ],
 )
 def test_bad_plans_are_refused_naming_the_field(text, message):

@@ -1,0 +1,96 @@
+"""A tiny plan through the real CLIs: record, tokenizer, lerobot-train, lerobot-eval, report; then resume."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+TINY = """
+name = "tiny"
+tasks = ["press_pump"]
+fusions = ["none", "fvlmoe"]
+image_size = 32
+[record]
+episodes = 2
+[train]
+steps = 4
+batch_size = 2
+save_freq = 2
+log_freq = 1
+[train.policy]
+vlm_width = 32
+vlm_mlp_dim = 32
+expert_width = 16
+expert_mlp_dim = 32
+depth = 1
+head_dim = 4
+vision_width = 16
+vision_depth = 1
+vision_mlp_dim = 16
+vision_heads = 2
+vision_patch_size = 8
+image_resolution = [32, 32]
+vocab_size = 32
+chunk_size = 4
+n_action_steps = 4
+max_state_dim = 8
+max_action_dim = 6
+tokenizer_max_length = 12
+num_inference_steps = 2
+[eval]
+episodes = 2
+batch_size = 2
+"""
+
+
+def bench(*args, cwd):
+    done = subprocess.run([str(BIN / "force-adapter-bench"), *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=900, check=False)  # fmt: skip
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    return done.stdout
+
+
+def test_a_tiny_plan_runs_end_to_end_and_resumes_without_recomputing(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY)
+    out = bench("run", "tiny.toml", "--output", "out", cwd=tmp_path)
+    results = tmp_path / "out" / "results"
+    cells = sorted(p.name for p in (results / "cells").glob("*.json"))
+    assert cells == ["press_pump__fvlmoe__force_replay.json", "press_pump__fvlmoe__force_zero.json",
+                     "press_pump__fvlmoe__nominal.json", "press_pump__none__nominal.json"]  # fmt: skip
+    cell = json.loads((results / "cells" / "press_pump__fvlmoe__nominal.json").read_text())
+    assert cell["episodes"] == 2 and cell["seeds"] == [100_000, 100_001] and cell["max_peak_force"] >= 0
+    none = json.loads((results / "cells" / "press_pump__none__nominal.json").read_text())
+    assert cell["parameters"] > none["parameters"] > 0 and (results / cell["video"]).stat().st_size > 0
+    report = (results / "report.md").read_text()
+    assert "| pi0 (no force) |" in report and "Force sensitivity" in report and (results / "success_rate.png").is_file()
+    assert "success rate, 2 episodes a cell" in out and "report: " in out
+    logs = tmp_path / "out" / "logs"
+    assert "Traceback" not in (logs / "train__press_pump__fvlmoe.log").read_text()
+
+    # A training cut off after its first checkpoint continues from it; finished cells are kept.
+    train = tmp_path / "out" / "train" / "press_pump" / "fvlmoe" / "checkpoints"
+    shutil.rmtree(train / "000004")
+    (train / "last").unlink()
+    (train / "last").symlink_to("000002")
+    (tmp_path / "out" / "stages" / "train__press_pump__fvlmoe.json").unlink()
+    (results / "cells" / "press_pump__fvlmoe__force_zero.json").unlink()
+    kept = (results / "cells" / "press_pump__none__nominal.json").stat().st_mtime_ns
+    listing = bench("stages", "tiny.toml", "--output", "out", cwd=tmp_path)
+    assert [line.split()[0] for line in listing.splitlines() if line.endswith("to run")] == [
+        "train/press_pump/fvlmoe", "eval/press_pump/fvlmoe/force_zero"]  # fmt: skip
+    bench("run", "tiny.toml", "--output", "out", cwd=tmp_path)
+    assert "--resume=true" in (logs / "train__press_pump__fvlmoe.log").read_text()
+    assert (train / "000004").is_dir() and (results / "cells" / "press_pump__fvlmoe__force_zero.json").is_file()
+    assert (results / "cells" / "press_pump__none__nominal.json").stat().st_mtime_ns == kept
+    assert "to run" not in bench("stages", "tiny.toml", "--output", "out", cwd=tmp_path)
+
+
+def test_a_results_folder_of_another_plan_is_refused(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "other.toml").write_text(TINY.replace('"none", ', ""))
+    bench("stages", "tiny.toml", "--output", "out", cwd=tmp_path)
+    done = subprocess.run([str(BIN / "force-adapter-bench"), "stages", "other.toml", "--output", "out"], cwd=tmp_path,
+                          capture_output=True, text=True, check=False)  # fmt: skip
+    assert done.returncode == 2 and "holds the results of a different plan" in done.stderr
