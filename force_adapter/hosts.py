@@ -38,6 +38,9 @@ class PolicyHost(Protocol):
     def detach(self, policy: nn.Module) -> None:
         """Undo `attach` in place."""
 
+    def adapter_config(self, policy: nn.Module) -> ForceAdapterConfig:
+        """The resolved config a wrapped ``policy`` was wrapped with."""
+
     def full_training_modules(self, policy: nn.Module) -> list[str]:
         """Names of the modules a wrapped ``policy`` must train in full under LoRA (the adapter's)."""
 
@@ -54,7 +57,7 @@ def register_host(host: PolicyHost) -> None:
     if not isinstance(host, PolicyHost):
         raise TypeError(
             f"{host!r} does not implement PolicyHost (name, supports, spec, is_wrapped, attach, detach, "
-            "full_training_modules, default_lora_targets)"
+            "adapter_config, full_training_modules, default_lora_targets)"
         )
     _HOSTS[host.name] = host
 

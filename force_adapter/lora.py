@@ -21,12 +21,14 @@ from typing import TYPE_CHECKING, Any
 
 from torch import nn
 
+from .config import ForceAdapterConfig
 from .hosts import PolicyHost, find_host
 
 if TYPE_CHECKING:
     from peft import LoraConfig, PeftConfig, PeftModel
 
 ADAPTER_WEIGHTS_FILE = "adapter_model.safetensors"
+ADAPTER_CONFIG_FILE = "force_adapter.json"
 
 
 def _peft():
@@ -91,17 +93,23 @@ def apply_lora(policy: nn.Module, config: PeftConfig | None = None, **lora_kwarg
 
 
 def save_lora(model: PeftModel, directory: str | Path) -> None:
-    """Write the LoRA and force-adapter weights and the PEFT config (no base weights) to ``directory``."""
+    """Write the LoRA and force-adapter weights, the PEFT config and the adapter's config
+    (``force_adapter.json``; no base weights) to ``directory``."""
+    policy = model.get_base_model()
     model.save_pretrained(str(directory), save_embedding_layers=False)
+    (Path(directory) / ADAPTER_CONFIG_FILE).write_text(_wrapped_host(policy).adapter_config(policy).to_json())
 
 
 def load_lora(policy: nn.Module, directory: str | Path, *, is_trainable: bool = False) -> PeftModel:
     """Load a `save_lora` checkpoint onto a wrapped ``policy``; every saved weight must find its place.
 
-    Raises ValueError if ``policy`` has no force adapter, or if the checkpoint's weights and the
-    model's LoRA + adapter weights differ by any key.
+    Raises ValueError if ``policy`` has no force adapter, if it was wrapped with a config other
+    than the checkpoint's (every field counts: ``top_k``, ``injection`` or ``router_jitter`` change the
+    actions without changing a weight's shape), or if the checkpoint's weights and the model's
+    LoRA + adapter weights differ by any key.
     """
-    _wrapped_host(policy)
+    host = _wrapped_host(policy)
+    _check_same_adapter(Path(directory), host.adapter_config(policy))
     peft = _peft()
     from safetensors import safe_open
 
@@ -116,6 +124,18 @@ def load_lora(policy: nn.Module, directory: str | Path, *, is_trainable: bool = 
             f"keys the policy has that it lacks {sorted(expected_keys - saved_keys)[:8]}"
         )
     return model
+
+
+def _check_same_adapter(directory: Path, config: ForceAdapterConfig) -> None:
+    path = directory / ADAPTER_CONFIG_FILE
+    if not path.is_file():
+        raise ValueError(f"LoRA checkpoint {directory} has no {ADAPTER_CONFIG_FILE}; save it with force_adapter.lora.save_lora")
+    saved, given = ForceAdapterConfig.from_json(path.read_text()).to_dict(), config.to_dict()
+    differ = {name: (saved[name], given[name]) for name in saved if saved[name] != given[name]}
+    if differ:
+        details = ", ".join(f"{name}: checkpoint {a!r}, policy {b!r}" for name, (a, b) in differ.items())
+        raise ValueError(f"LoRA checkpoint {directory} was saved with another force-adapter config ({details}); "
+                         f"wrap the policy with the checkpoint's config ({path})")  # fmt: skip
 
 
 def merge_lora(model: PeftModel) -> nn.Module:

@@ -64,6 +64,9 @@ class PI0Host:
         policy.force_adapter_config = config
         policy.__class__ = _force_aware(type(policy), ForceAwarePI0Policy)
 
+    def adapter_config(self, policy: PI0Policy) -> ForceAdapterConfig:
+        return policy.force_adapter_config
+
     def full_training_modules(self, policy: PI0Policy) -> list[str]:
         names = {
             "fvlmoe": [f"model.{ADAPTER_ATTR}"],

@@ -68,10 +68,17 @@ def test_loading_into_a_policy_without_the_adapter_fails(make_policy, tmp_path):
         load_lora(make_policy(), tmp_path)
 
 
-def test_loading_into_a_differently_configured_adapter_fails(make_policy, tmp_path):
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [({"num_experts": 2}, "num_experts: checkpoint 3, policy 2"), ({"top_k": 2}, "top_k: checkpoint 1, policy 2"),
+     ({"injection": "expert_output"}, "injection: checkpoint 'suffix_embeddings', policy 'expert_output'"),
+     ({"router_jitter": 0.1}, "router_jitter: checkpoint 0.0, policy 0.1")],
+)  # fmt: skip
+def test_loading_into_a_differently_configured_adapter_fails(make_policy, tmp_path, change, message):
     save_lora(apply_lora(wrap_policy(make_policy(), ADAPTER), r=4), tmp_path)
-    with pytest.raises((ValueError, RuntimeError), match="moe"):
-        load_lora(wrap_policy(make_policy(), ForceAdapterConfig(num_experts=2)), tmp_path)
+    other = ForceAdapterConfig(**{**ADAPTER.to_dict(), **change})
+    with pytest.raises(ValueError, match=f"was saved with another force-adapter config \\({message}\\)"):
+        load_lora(wrap_policy(make_policy(), other), tmp_path)
 
 
 def test_lora_on_an_unwrapped_policy_is_refused(make_policy):
