@@ -102,6 +102,11 @@ def record(
                 def keep(observation: dict, action: np.ndarray) -> None:
                     if interrupt.requested:
                         raise _Stop
+                    if not np.isfinite(observation["force"]).all():
+                        raise ValueError(
+                            f"attempt {attempts} (seed {seed + attempts}) frame {len(frames)}: the force reading "
+                            f"{observation['force'].tolist()} is not finite; not recorded"
+                        )
                     frames.append({
                         **{f"observation.images.{c}": observation["pixels"][c] for c in CAMERAS},
                         "observation.state": observation["agent_pos"],

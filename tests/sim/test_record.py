@@ -79,3 +79,12 @@ def test_ctrl_c_leaves_a_valid_dataset_of_the_finished_episodes(tmp_path):
     assert 2 <= dataset.meta.total_episodes < 30
     assert len(dataset) == dataset.meta.total_frames
     assert dataset[len(dataset) - 1]["episode_index"].item() == dataset.meta.total_episodes - 1
+
+
+def test_a_non_finite_force_frame_is_never_recorded(tmp_path, monkeypatch):
+    from lerobot_env_forcesim.env import ForceSimEnv
+
+    honest = ForceSimEnv._observed_force
+    monkeypatch.setattr(ForceSimEnv, "_observed_force", lambda env: honest(env) * (np.nan if env.steps == 3 else 1))
+    with pytest.raises(ValueError, match=r"attempt 0 \(seed 5\) frame 3: the force reading .* is not finite"):
+        record("press_pump", 1, tmp_path / "nan", seed=5, image_size=64, progress=False)

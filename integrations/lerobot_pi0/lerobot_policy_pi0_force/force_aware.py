@@ -23,6 +23,7 @@ from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.common.vla_utils import pad_vector
+from lerobot.policies.factory import get_policy_class
 from lerobot.policies.pi0.modeling_pi0 import PI0Policy, PI0Pytorch
 from lerobot.utils.constants import OBS_STATE
 from safetensors.torch import load_file
@@ -31,11 +32,11 @@ from torch import Tensor
 from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
 from force_adapter.force_input import get_force
 
-from .pretrained_weights import checkpoint_file, hub_kwargs, load_strict
+from .pretrained_weights import FORCE_CONFIG_FILE, checkpoint_file, hub_kwargs, load_strict
 from .split_pass import KeyValue, run_prefix, run_suffix
 
 ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
-CONFIG_FILE = "force_adapter.json"
+CONFIG_FILE = FORCE_CONFIG_FILE
 
 
 class ForceAwarePI0Model(PI0Pytorch):
@@ -182,12 +183,16 @@ class ForceAwarePI0Policy(PI0Policy):
     def from_pretrained(cls, pretrained_name_or_path: str | Path, *, config: PreTrainedConfig | None = None, **kwargs):
         """Rebuild the base policy, wrap it with the saved adapter config and load every weight strictly.
 
-        Unlike LeRobot's loader, a missing or unexpected key is an error, never random weights.
+        The way to load a checkpoint saved from a `wrap_policy`'d policy, in any process:
+        ``ForceAwarePI0Policy.from_pretrained(path)`` rebuilds the policy class its config names (a
+        wrapped class's own ``from_pretrained`` rebuilds its base class). Unlike LeRobot's loader, a
+        missing or unexpected key is an error, never random weights.
         """
         source = str(pretrained_name_or_path)
         config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
         adapter_config = ForceAdapterConfig.from_json(checkpoint_file(source, CONFIG_FILE, **kwargs).read_text())
-        policy = wrap_policy(cls.force_base_class(config), adapter_config)
+        base = getattr(cls, "force_base_class", None) or get_policy_class(config.type)
+        policy = wrap_policy(base(config), adapter_config)
         weights = load_file(str(checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)))
         load_strict(policy, weights, source)
         return policy.to(config.device).eval()

@@ -14,6 +14,7 @@ from huggingface_hub import hf_hub_download
 from safetensors.torch import load_file
 from torch import Tensor, nn
 
+FORCE_CONFIG_FILE = "force_adapter.json"  # what a force-aware checkpoint holds besides pi0's files
 _HUB_ARGS = ("revision", "cache_dir", "token", "local_files_only", "force_download", "proxies")
 _RENAMED = {"time_mlp_in.": "action_time_mlp_in.", "time_mlp_out.": "action_time_mlp_out."}  # openpi names
 _VLM_EMBEDDINGS = "model.paligemma_with_expert.paligemma.model.language_model.embed_tokens.weight"
@@ -52,11 +53,18 @@ def pi0_state_dict(path: Path) -> dict[str, Tensor]:
 def load_strict(
     policy: nn.Module, state: dict[str, Tensor], source: str, optional_prefixes: tuple[str, ...] = ()
 ) -> None:
-    """Load ``state`` into ``policy``; raise KeyError on any missing or unexpected key.
+    """Load ``state`` into ``policy``; raise KeyError on any missing or unexpected key, ValueError on
+    a weight that is not finite (NaN or inf would train to NaN without an error).
 
     The keys under each of ``optional_prefixes`` may be missing, but only all of them at once (a
     checkpoint made before they existed); a size mismatch raises torch's RuntimeError naming the key.
     """
+    not_finite = sorted(k for k, v in state.items() if v.is_floating_point() and not bool(v.isfinite().all()))
+    if not_finite:
+        raise ValueError(
+            f"checkpoint {source} has non-finite (NaN or inf) values in {len(not_finite)} weights {not_finite[:5]} "
+            "(no weight was loaded)"
+        )
     expected = policy.state_dict()
     missing = sorted(set(expected) - set(state) - _aliased(policy, set(state)))
     unexpected = sorted(set(state) - set(expected))

@@ -75,6 +75,11 @@ def check_force_stats(stats: dict[str, dict[str, Any]], key: str, mode: Normaliz
             raise KeyError(
                 f"force normalization {mode.value} needs stats[{key!r}][{name!r}]; it has {sorted(stats[key])}"
             )
-        size = torch.as_tensor(stats[key][name]).numel()
-        if size != dim:
-            raise ValueError(f"stats[{key!r}][{name!r}] must have {dim} values, got {size}")
+        values = torch.as_tensor(stats[key][name])
+        if values.numel() != dim:
+            raise ValueError(f"stats[{key!r}][{name!r}] must have {dim} values, got {values.numel()}")
+        if not bool(torch.isfinite(values).all()):
+            raise ValueError(
+                f"dataset statistic stats[{key!r}][{name!r}] is not finite ({values.tolist()}): a recorded force "
+                "frame holds NaN or inf; fix or drop it and recompute the dataset's statistics"
+            )

@@ -9,6 +9,7 @@ state dicts keep pi0's key names. pi0 hard-codes 8 attention heads, so ``num_hea
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 from lerobot.configs import PreTrainedConfig
@@ -18,6 +19,8 @@ from lerobot.policies.pi_gemma import PaliGemmaForConditionalGenerationWithPiGem
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import nn
 from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
+
+from .pretrained_weights import FORCE_CONFIG_FILE
 
 PI0_NUM_HEADS = 8  # hard-coded in LeRobot's joint attention (compute_layer_complete)
 TINY_SIZES = {
@@ -165,3 +168,14 @@ class SizedPI0Policy(PI0Policy):
             self.model.gradient_checkpointing_enable()
         self.model.to(config.device)
         self.reset()
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path: str | Path, **kwargs):
+        """LeRobot's loader, refusing a force-aware checkpoint (it would load without its adapter)."""
+        if cls is SizedPI0Policy and (Path(str(pretrained_name_or_path)) / FORCE_CONFIG_FILE).is_file():
+            raise ValueError(
+                f"{pretrained_name_or_path} is a force-aware checkpoint ({FORCE_CONFIG_FILE}); SizedPI0Policy would "
+                "load it without its force adapter. Load it with "
+                "lerobot_policy_pi0_force.force_aware.ForceAwarePI0Policy.from_pretrained(path)"
+            )
+        return super().from_pretrained(pretrained_name_or_path, **kwargs)

@@ -61,6 +61,11 @@ def split_force(
     state_info = _check_source(source, force_slice)
     state, episodes, frames = _read_states(source)
     force = state[:, force_slice] - _episode_bias(state[:, force_slice], episodes, frames, tare_frames)
+    bad = np.flatnonzero(~np.isfinite(state[:, force_slice]).all(axis=1))
+    if bad.size:
+        where = ", ".join(f"episode {episodes[i]} frame {frames[i]}" for i in bad[:5])
+        raise ValueError(f"{input_root}: the wrench in {OBS_STATE}[{force_slice.start}:{force_slice.stop}] is not finite "
+                         f"in {bad.size} frames ({where}); nothing was written")  # fmt: skip
     keep = np.ones(state.shape[1], dtype=bool)
     keep[force_slice] = False
 

@@ -1,6 +1,8 @@
 """save_pretrained / from_pretrained of wrapped pi0 policies."""
 
 import json
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -64,3 +66,24 @@ def test_force_aware_classes_are_not_constructed_directly(make_policy):
     with pytest.raises(TypeError, match="made by force_adapter.wrap_policy"):
         wrapped_class(make_policy().config)
     assert issubclass(wrapped_class, SizedPI0Policy)
+
+
+def test_a_wrapped_checkpoint_loads_in_a_new_process_and_never_as_a_force_blind_policy(make_policy, make_batch, tmp_path):
+    policy = wrap_policy(make_policy(), ForceAdapterConfig(zero_init_output=False)).eval()
+    policy.save_pretrained(tmp_path / "ckpt")
+    batch = make_batch()
+    torch.save(batch, tmp_path / "batch.pt")
+    expected = seeded(lambda: policy.predict_action_chunk(batch))
+    script = (
+        "import sys, torch, lerobot_policy_pi0_force\n"
+        "from lerobot_policy_pi0_force.force_aware import ForceAwarePI0Policy\n"
+        "policy = ForceAwarePI0Policy.from_pretrained(sys.argv[1])\n"
+        "torch.manual_seed(1)\n"
+        "torch.save(policy.predict_action_chunk(torch.load(sys.argv[2])), sys.argv[3])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script, str(tmp_path / "ckpt"), str(tmp_path / "batch.pt"),
+                           str(tmp_path / "actions.pt")], capture_output=True, text=True, check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert torch.equal(torch.load(tmp_path / "actions.pt"), expected)
+    with pytest.raises(ValueError, match="is a force-aware checkpoint .* would load it without its force adapter"):
+        SizedPI0Policy.from_pretrained(tmp_path / "ckpt")

@@ -63,3 +63,9 @@ def test_the_pipeline_is_pi0s_with_paligemmas_tokenizer_by_default():
     for mine, reference in zip(ours, theirs, strict=True):
         assert [type(s) for s in mine.steps] == [type(s) for s in reference.steps]
         assert [s.get_config() for s in mine.steps] == [s.get_config() for s in reference.steps]
+
+
+def test_non_finite_force_statistics_are_refused_naming_the_statistic():
+    stats = {**STATS, "observation.force": {**STATS["observation.force"], "std": torch.full((6,), float("nan"))}}
+    with pytest.raises(ValueError, match=r"stats\['observation.force'\]\['std'\] is not finite"):
+        make_pi0_force_pre_post_processors(force_config(), stats)

@@ -3,6 +3,7 @@
 import hashlib
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -67,3 +68,20 @@ def test_bad_requests_fail_before_writing_anything(source, tmp_path, capsys):
     assert exit_.value.code == 2
     assert "--force-slice must look like START:STOP" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def test_a_non_finite_wrench_is_refused_naming_episode_and_frame(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = tmp_path / "src"
+    make_state_wrench_dataset(root, episodes=2, frames=3)
+    data = next((root / "data").rglob("*.parquet"))
+    frame = pd.read_parquet(data)
+    state = np.stack(frame["observation.state"].to_numpy())
+    state[4, 9] = np.nan  # episode 1, frame 1
+    frame["observation.state"] = list(state)
+    frame.to_parquet(data)
+    LeRobotDataset("local/src", root=root)  # still loads
+    with pytest.raises(ValueError, match=r"is not finite in 1 frames \(episode 1 frame 1\); nothing was written"):
+        split_force(root, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
