@@ -28,8 +28,10 @@ whether a policy uses the force.
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
+import weakref
 from pathlib import Path
 
 import gymnasium as gym
@@ -74,8 +76,10 @@ class ForceSimEnv(gym.Env):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         if unknown := set(cameras) - set(CAMERAS):
             raise ValueError(f"cameras must be among {CAMERAS}, got {sorted(unknown)}")
-        if 500 % control_hz:
-            raise ValueError(f"control_hz must divide the 500 Hz physics rate, got {control_hz}")
+        if isinstance(control_hz, bool) or not isinstance(control_hz, int) or control_hz <= 0 or 500 % control_hz:
+            raise ValueError(f"control_hz must be a positive int dividing the 500 Hz physics rate, got {control_hz!r}")
+        if isinstance(image_size, bool) or not isinstance(image_size, int) or image_size < 1:
+            raise ValueError(f"image_size must be a positive int (pixels), got {image_size!r}")
         self.task = make_task(task, variant) if isinstance(task, str) else task
         self.render_mode = render_mode
         self.image_size = image_size
@@ -92,6 +96,8 @@ class ForceSimEnv(gym.Env):
         self._ctrl_range = self.model.actuator_ctrlrange[:7].copy()
         self.cameras = tuple(cameras)
         self._renderer = self._make_renderer() if self.cameras or render_mode else None
+        if self._renderer is not None:  # registered after MuJoCo's EGL clean-up, so it runs before it
+            atexit.register(_close_at_exit, weakref.ref(self))
         self.task_description = self.task.instruction
         image = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
         spaces = {
@@ -109,13 +115,16 @@ class ForceSimEnv(gym.Env):
         self.force_override = force_override
         self._override_traces = _load_force_traces(force_override)
         self._seed: int | None = None
-        self._episode_open = False
+        self._episode_open = False  # its metrics line is still to be written
+        self._episode_started = self._closed = False
 
     # -- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if self._closed:
+            raise RuntimeError("reset() after close(): make a new env")
         super().reset(seed=seed)
         self._seed = seed
-        self._episode_open = True
+        self._episode_open = self._episode_started = True
         self._wrench.rng = np.random.default_rng(self.np_random.integers(2**63))
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:7] = Q_HOME
@@ -134,6 +143,10 @@ class ForceSimEnv(gym.Env):
         return self._observation(), {"is_success": False}
 
     def step(self, action):
+        if self._closed:
+            raise RuntimeError("step() after close(): make a new env")
+        if not self._episode_started:
+            raise RuntimeError("step() before reset(): call reset() first")
         action = self._check_action(action)
         target_pos = np.clip(self.target_pos + action[:3], *WORKSPACE)
         turn = np.zeros(4)
@@ -170,6 +183,7 @@ class ForceSimEnv(gym.Env):
         return {camera: self._render(camera) for camera in self.cameras}
 
     def close(self) -> None:
+        self._closed = True
         if getattr(self, "_renderer", None) is not None:
             self._renderer.close()
             self._renderer = None
@@ -281,3 +295,9 @@ def _load_force_traces(force_override: str | None) -> np.ndarray | None:
     if not np.isfinite(traces).all():
         raise ValueError(f"force_override {path} holds non-finite values")
     return traces
+
+
+def _close_at_exit(env: weakref.ref) -> None:
+    """Close an env its user left open: a GL context freed during interpreter teardown prints tracebacks."""
+    if (alive := env()) is not None:
+        alive.close()

@@ -5,13 +5,16 @@
 Features: ``observation.images.front`` / ``observation.images.wrist`` (video), ``observation.state``
 [7] (tool pose), ``observation.force`` [6] (fx fy fz tx ty tz), ``action`` [6], and the task's
 instruction. Episode ``k`` of the attempts uses seed ``seed + k``, so a run is reproducible; failed
-expert episodes are skipped unless ``--keep-failed``. Ctrl-C stops after the current step and
-leaves a finalized dataset of the episodes already finished.
+expert episodes are skipped unless ``--keep-failed``; at most 3 x ``--episodes`` attempts are made,
+and a recording that ends short of ``--episodes`` that way says so and exits with 1. Ctrl-C stops
+after the current step and leaves a finalized dataset of the episodes already finished (none
+finished: no folder is left).
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import signal
 import sys
 from collections.abc import Sequence
@@ -27,6 +30,7 @@ from .tasks import TASKS
 STATE_NAMES = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 FORCE_NAMES = ["fx", "fy", "fz", "tx", "ty", "tz"]
 ACTION_NAMES = ["dx", "dy", "dz", "rx", "ry", "rz"]
+MIN_VIDEO_SIZE = 32  # px: smaller frames make LeRobot's video encoder fail after the recording
 
 
 def dataset_features(image_size: int, use_videos: bool = True) -> dict:
@@ -82,20 +86,26 @@ def record(
 
     if episodes <= 0:
         raise ValueError(f"--episodes must be > 0, got {episodes}")
+    smallest = MIN_VIDEO_SIZE if use_videos else 1
+    if isinstance(image_size, bool) or not isinstance(image_size, int) or image_size < smallest:
+        raise ValueError(
+            f"--image-size must be an int >= {smallest}"
+            f"{' (the video encoder needs frames of at least 32 px)' if use_videos else ''}, got {image_size!r}"
+        )
     root = Path(root)
     if root.exists():
         raise FileExistsError(f"--root {root} already exists; choose a new folder")
-    env = ForceSimEnv(task, variant=variant, image_size=image_size)
-    expert = make_expert(task)
-    dataset = LeRobotDataset.create(
-        repo_id=repo_id or f"local/forcesim_{task}", fps=env.control_hz, root=root,
-        features=dataset_features(image_size, use_videos), use_videos=use_videos, robot_type="panda",
-    )  # fmt: skip
-    max_attempts = max_attempts or 3 * episodes
-    attempts = 0
-    bar = tqdm(total=episodes, desc=f"recording {task}", unit="episode", disable=not progress)
-    try:
-        with _Interrupt() as interrupt:
+    with _Interrupt() as interrupt:  # from here on, a first Ctrl-C stops cleanly
+        env = ForceSimEnv(task, variant=variant, image_size=image_size)
+        expert = make_expert(task)
+        dataset = LeRobotDataset.create(
+            repo_id=repo_id or f"local/forcesim_{task}", fps=env.control_hz, root=root,
+            features=dataset_features(image_size, use_videos), use_videos=use_videos, robot_type="panda",
+        )  # fmt: skip
+        max_attempts = max_attempts or 3 * episodes
+        attempts = 0
+        bar = tqdm(total=episodes, desc=f"recording {task}", unit="episode", disable=not progress)
+        try:
             while dataset.meta.total_episodes < episodes and attempts < max_attempts and not interrupt.requested:
                 frames: list[dict] = []
 
@@ -127,11 +137,26 @@ def record(
                     dataset.save_episode()
                     bar.update(1)
                 bar.set_postfix(attempts=attempts)
-    finally:
-        bar.close()
-        dataset.finalize()
-        env.close()
+        finally:
+            bar.close()
+            dataset.finalize()
+            env.close()
+            _remove_empty_folders(root)
+    if dataset.meta.total_episodes == 0:  # a folder that does not load would block the next try
+        shutil.rmtree(root)
+        raise NoEpisodeRecorded(f"no episode was recorded in {attempts} attempts; nothing was written to {root}")
     return dataset, attempts
+
+
+class NoEpisodeRecorded(RuntimeError):
+    pass
+
+
+def _remove_empty_folders(root: Path) -> None:
+    """LeRobot leaves the scratch folders of encoded frames behind, empty."""
+    for folder in sorted((p for p in root.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts)):
+        if not any(folder.iterdir()):
+            folder.rmdir()
 
 
 class _Stop(Exception):
@@ -154,11 +179,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.task, args.episodes, args.root, seed=args.seed, variant=args.variant,
             image_size=args.image_size, keep_failed=args.keep_failed, repo_id=args.repo_id,
         )  # fmt: skip
-    except (OSError, ValueError) as error:
+    except (OSError, ValueError, NoEpisodeRecorded) as error:
         print(f"forcesim-record: error: {error}", file=sys.stderr)
         return 2
-    print(f"wrote {dataset.root}: {dataset.meta.total_episodes} episodes, {dataset.meta.total_frames} frames "
-          f"({attempts} attempts)")  # fmt: skip
+    done = dataset.meta.total_episodes
+    print(f"wrote {dataset.root}: {done} episodes, {dataset.meta.total_frames} frames ({attempts} attempts)")
+    if done < args.episodes and attempts >= 3 * args.episodes:
+        print(f"forcesim-record: error: the expert succeeded in {done} of the {attempts} attempts allowed "
+              f"(3 x --episodes); the dataset holds those {done} episodes", file=sys.stderr)  # fmt: skip
+        return 1
     return 0
 
 

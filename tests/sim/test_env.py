@@ -110,3 +110,36 @@ def test_variants_are_checked():
         ForceSimEnv("insert_plug", variant="wobbly")
     with pytest.raises(ValueError, match="unknown task 'stack_cups'"):
         ForceSimEnv("stack_cups")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"control_hz": 0}, "control_hz must be a positive int dividing the 500 Hz physics rate, got 0"),
+     ({"control_hz": -20}, "got -20"), ({"control_hz": 30}, "got 30"),
+     ({"image_size": 0}, r"image_size must be a positive int \(pixels\), got 0"), ({"image_size": 1.5}, "got 1.5")],
+)  # fmt: skip
+def test_bad_settings_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ForceSimEnv("press_pump", cameras=(), **kwargs)
+
+
+def test_step_before_reset_and_after_close_are_refused():
+    env = ForceSimEnv("press_pump", cameras=(), render_mode=None)
+    with pytest.raises(RuntimeError, match=r"step\(\) before reset\(\)"):
+        env.step(np.zeros(6))
+    env.reset(seed=0)
+    env.step(np.zeros(6))
+    env.close()
+    with pytest.raises(RuntimeError, match=r"step\(\) after close\(\)"):
+        env.step(np.zeros(6))
+    with pytest.raises(RuntimeError, match=r"reset\(\) after close\(\)"):
+        env.reset(seed=0)
+
+
+def test_an_env_left_open_at_exit_prints_nothing():
+    import subprocess
+    import sys
+
+    script = "import lerobot_env_forcesim, gymnasium as gym\nenv = gym.make('forcesim/PressPump-v0', image_size=32)\nenv.reset(seed=0)\n"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
+    assert done.returncode == 0 and "Traceback" not in done.stderr and "Exception ignored" not in done.stderr, done.stderr

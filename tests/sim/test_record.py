@@ -22,6 +22,10 @@ def recorded(tmp_path_factory):
     return root, attempts
 
 
+def test_a_recording_leaves_no_empty_folders(recorded):
+    assert [p for p in recorded[0].rglob("*") if p.is_dir() and not any(p.iterdir())] == []
+
+
 def test_a_recording_round_trips_through_lerobot_dataset(recorded):
     root, attempts = recorded
     dataset = LeRobotDataset("local/forcesim_press_pump", root=root)
@@ -48,12 +52,33 @@ def test_the_same_seed_records_the_same_episodes(recorded, tmp_path):
 
 def test_failed_episodes_are_not_recorded_unless_asked(tmp_path, monkeypatch):
     monkeypatch.setattr(record_module, "make_expert", lambda task: make_expert(task, use_force=False))
-    dataset, attempts = record(
-        "insert_plug", 2, tmp_path / "skip", seed=0, image_size=64, max_attempts=2, progress=False
-    )
-    assert attempts == 2 and dataset.meta.total_episodes == 0
+    with pytest.raises(record_module.NoEpisodeRecorded, match="no episode was recorded in 2 attempts; nothing was"):
+        record("insert_plug", 2, tmp_path / "skip", seed=0, image_size=64, max_attempts=2, progress=False)
+    assert not (tmp_path / "skip").exists()  # a rerun is not blocked
     dataset, _ = record("insert_plug", 1, tmp_path / "keep", seed=0, image_size=64, keep_failed=True, progress=False)
     assert dataset.meta.total_episodes == 1
+
+
+def test_a_recording_cut_short_by_the_attempt_cap_says_so_and_fails(tmp_path, monkeypatch, capsys):
+    real = record_module.run_episode
+
+    def only_the_first_succeeds(env, expert, seed, on_step=None):
+        info = real(env, expert, seed, on_step=on_step)
+        return {**info, "is_success": seed == 0}
+
+    monkeypatch.setattr(record_module, "run_episode", only_the_first_succeeds)
+    code = record_module.main(["--task", "press_pump", "--episodes", "2", "--root", str(tmp_path / "d"), "--image-size", "32"])
+    assert code == 1
+    assert "the expert succeeded in 1 of the 6 attempts allowed (3 x --episodes)" in capsys.readouterr().err
+    assert LeRobotDataset("local/d", root=tmp_path / "d").meta.total_episodes == 1
+
+
+@pytest.mark.parametrize("size", [0, -3, 16, 31])
+def test_the_image_size_is_checked_before_anything_is_written(tmp_path, capsys, size):
+    code = record_module.main(["--task", "press_pump", "--episodes", "1", "--root", str(tmp_path / "d"),
+                               "--image-size", str(size)])  # fmt: skip
+    assert code == 2 and f"--image-size must be an int >= 32 (the video encoder needs frames of at least 32 px), got {size}" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
 
 
 def test_bad_requests_are_refused(recorded, tmp_path):
@@ -88,3 +113,17 @@ def test_a_non_finite_force_frame_is_never_recorded(tmp_path, monkeypatch):
     monkeypatch.setattr(ForceSimEnv, "_observed_force", lambda env: honest(env) * (np.nan if env.steps == 3 else 1))
     with pytest.raises(ValueError, match=r"attempt 0 \(seed 5\) frame 3: the force reading .* is not finite"):
         record("press_pump", 1, tmp_path / "nan", seed=5, image_size=64, progress=False)
+
+
+def test_ctrl_c_before_the_first_episode_leaves_nothing_behind(tmp_path):
+    root = tmp_path / "early"
+    command = [str(Path(sys.executable).parent / "forcesim-record"), "--task", "insert_plug", "--episodes", "3",
+               "--root", str(root), "--image-size", "32"]  # fmt: skip
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                               env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip
+    seen = ""
+    while " 0/3 " not in seen and process.poll() is None:  # the bar is up: the first episode runs
+        seen += process.stderr.read(1)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 2 and "no episode was recorded" in err and not root.exists()
