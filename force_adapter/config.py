@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
@@ -88,9 +89,16 @@ class ForceAdapterConfig:
             raise ValueError(f"top_k must be <= num_experts ({self.num_experts}), got {self.top_k}")
         if not self.mlp_ratio > 0:
             raise ValueError(f"mlp_ratio must be > 0, got {self.mlp_ratio}")
+        for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter", "mlp_ratio"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
         for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("vlm_gradient", "zero_init_output"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.router_jitter >= 1:
             raise ValueError(f"router_jitter must be < 1 (noise is U(1-eps, 1+eps)), got {self.router_jitter}")
         if self.vlm_width is not None and self.head_dim is None and self.vlm_width % self.num_heads:

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
-from .gym_ids import NAMESPACE, gym_id
+from .gym_ids import gym_id
 from .sensor import SensorModel
+from .tasks import TASKS
 
 
 @EnvConfig.register_subclass("forcesim")
@@ -57,7 +58,15 @@ class ForceSimEnvConfig(EnvConfig):
 
     @property
     def gym_id(self) -> str:
-        return gym_id(self.task) if self.task else f"{NAMESPACE}/unknown"
+        """The task's gymnasium id; an unknown task or variant raises listing the known ones (LeRobot asks for
+        it when it makes the env; draccus would hide a message raised while parsing)."""
+        if self.task not in TASKS:
+            raise ValueError(f"--env.task must be one of {sorted(TASKS)}, got {self.task!r}")
+        if self.variant not in TASKS[self.task].variants():
+            raise ValueError(
+                f"--env.variant must be one of {list(TASKS[self.task].variants())} for {self.task}, got {self.variant!r}"
+            )
+        return gym_id(self.task)
 
     @property
     def gym_kwargs(self) -> dict:

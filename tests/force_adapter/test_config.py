@@ -53,7 +53,7 @@ def test_from_dict_rejects_unknown_keys():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"fusion": "concat"}, r"fusion must be one of \['fvlmoe', 'state_concat'\], got 'concat'"),
+        ({"fusion": "concat"}, r"fusion must be one of \['fvlmoe', 'state_concat', 'none'\], got 'concat'"),
         ({"injection": "prefix"}, r"injection must be one of .*got 'prefix'"),
         ({"force_key": ""}, r"force_key must be a non-empty string"),
         ({"force_dim": 0}, r"force_dim must be a positive int, got 0"),
@@ -64,6 +64,11 @@ def test_from_dict_rejects_unknown_keys():
         ({"router_jitter": 1.0}, r"router_jitter must be < 1"),
         ({"vlm_width": 100}, r"vlm_width \(100\) must be divisible by num_heads \(8\)"),
         ({"horizon": -3}, r"horizon must be a positive int, got -3"),
+        ({"load_balance_coef": float("inf")}, r"load_balance_coef must be a finite number, got inf"),
+        ({"router_z_loss_coef": float("nan")}, r"router_z_loss_coef must be a finite number, got nan"),
+        ({"mlp_ratio": float("inf")}, r"mlp_ratio must be a finite number, got inf"),
+        ({"vlm_gradient": "yes"}, r"vlm_gradient must be True or False, got 'yes'"),
+        ({"zero_init_output": 1}, r"zero_init_output must be True or False, got 1"),
     ],
 )
 def test_invalid_values_are_rejected_with_the_field_name(kwargs, message):

@@ -72,3 +72,13 @@ def test_the_lerobot_config_passes_the_evaluation_options_and_tasks_pickle():
     assert config.gym_kwargs["metrics_path"] == "/m.jsonl" and config.gym_kwargs["force_override"] == "zero"
     task = pickle.loads(pickle.dumps(make_task("insert_plug", "tight")))  # AsyncVectorEnv's env.call("task")
     assert task.name == "insert_plug" and task.variant == "tight"
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [({"task": "peel"}, r"--env.task must be one of \['insert_plug', 'press_pump', 'wipe_board'\], got 'peel'"),
+     ({"task": "press_pump", "variant": "tight"}, r"--env.variant must be one of \['default', 'high', 'occluded'\]")],
+)  # fmt: skip
+def test_an_unknown_task_or_variant_lists_the_known_ones(settings, message):
+    with pytest.raises(ValueError, match=message):
+        ForceSimEnvConfig(**settings).gym_id

@@ -172,8 +172,14 @@ class ForceAwarePI0Policy(PI0Policy):
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """pi0's action chunk; refused if it is not finite (an absurd force reading overflows the adapter)."""
         with self._model_force(batch):
-            return super().predict_action_chunk(batch, **kwargs)
+            actions = super().predict_action_chunk(batch, **kwargs)
+        if not bool(torch.isfinite(actions).all()):
+            force = batch.get(self.force_adapter_config.force_key)
+            largest = f"; the largest |force| value is {force.abs().max().item():.3g}" if isinstance(force, Tensor) else ""
+            raise ValueError(f"the predicted actions are not finite{largest}: check the force reading and its normalization")
+        return actions
 
     def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
         super()._save_pretrained(save_directory, state_dict)
@@ -189,10 +195,11 @@ class ForceAwarePI0Policy(PI0Policy):
         missing or unexpected key is an error, never random weights.
         """
         source = str(pretrained_name_or_path)
+        weights_file = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
         config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
         adapter_config = ForceAdapterConfig.from_json(checkpoint_file(source, CONFIG_FILE, **kwargs).read_text())
         base = getattr(cls, "force_base_class", None) or get_policy_class(config.type)
         policy = wrap_policy(base(config), adapter_config)
-        weights = load_file(str(checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)))
+        weights = load_file(str(weights_file))
         load_strict(policy, weights, source)
         return policy.to(config.device).eval()

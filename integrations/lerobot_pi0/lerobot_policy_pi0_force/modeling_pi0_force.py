@@ -57,6 +57,7 @@ class PI0ForcePolicy(ForceAwarePI0Policy, SizedPI0Policy):
         adapter's missing from a pi0 checkpoint, raises KeyError.
         """
         source = str(pretrained_name_or_path)
+        weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
         config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
         if not isinstance(config, PI0ForceConfig):
             raise TypeError(
@@ -64,7 +65,7 @@ class PI0ForcePolicy(ForceAwarePI0Policy, SizedPI0Policy):
                 "--policy.type=pi0_force --policy.pretrained_path=<checkpoint> (or pass config=PI0ForceConfig(...))"
             )
         policy = cls(config)
-        state = pi0_state_dict(checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs))
+        state = pi0_state_dict(weights)
         load_strict(policy, state, source, optional_prefixes=(f"model.{ADAPTER_ATTR}.", f"{RNG_ATTR}."))
         return policy.to(config.device).eval()
 

@@ -15,6 +15,7 @@ from safetensors.torch import load_file
 from torch import Tensor, nn
 
 FORCE_CONFIG_FILE = "force_adapter.json"  # what a force-aware checkpoint holds besides pi0's files
+PEFT_CONFIG_FILE = "adapter_config.json"  # what a LoRA checkpoint holds instead of model.safetensors
 _HUB_ARGS = ("revision", "cache_dir", "token", "local_files_only", "force_download", "proxies")
 _RENAMED = {"time_mlp_in.": "action_time_mlp_in.", "time_mlp_out.": "action_time_mlp_out."}  # openpi names
 _VLM_EMBEDDINGS = "model.paligemma_with_expert.paligemma.model.language_model.embed_tokens.weight"
@@ -31,9 +32,21 @@ def checkpoint_file(source: str | Path, filename: str, **kwargs) -> Path:
     if Path(source).is_dir():
         path = Path(source) / filename
         if not path.is_file():
+            if (Path(source) / PEFT_CONFIG_FILE).is_file():
+                raise FileNotFoundError(
+                    f"{source} is a LoRA checkpoint ({PEFT_CONFIG_FILE}, no {filename}): load its base policy, then "
+                    "the LoRA weights with peft.PeftModel.from_pretrained(policy, path) (force_adapter.lora.load_lora)"
+                )
             raise FileNotFoundError(f"{source} has no {filename}; is it a checkpoint of this policy type?")
         return path
+    if _looks_local(str(source)):
+        raise FileNotFoundError(f"checkpoint folder {source} does not exist")
     return Path(hf_hub_download(str(source), filename, **hub_kwargs(kwargs)))
+
+
+def _looks_local(source: str) -> bool:
+    """A path rather than a hub repo id (``namespace/name``)."""
+    return source.startswith(("/", ".", "~")) or source.count("/") != 1
 
 
 def pi0_state_dict(path: Path) -> dict[str, Tensor]:

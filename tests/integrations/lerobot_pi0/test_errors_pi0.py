@@ -69,3 +69,11 @@ def test_calling_the_model_without_a_force_reading(make_policy, make_batch):
     policy = wrap_policy(make_policy())
     with pytest.raises(RuntimeError, match="called without a force reading; call the policy"):
         policy.model.sample_actions([], [], None, None, torch.zeros(1, 12))
+
+
+def test_a_force_so_large_that_actions_overflow_is_refused(make_policy, make_batch):
+    policy = wrap_policy(make_policy(), ForceAdapterConfig(zero_init_output=False)).eval()
+    batch = make_batch()
+    batch["observation.force"] = torch.full((3, 6), 1e25)
+    with pytest.raises(ValueError, match=r"predicted actions are not finite; the largest \|force\| value is 1e\+25"):
+        policy.predict_action_chunk(batch)

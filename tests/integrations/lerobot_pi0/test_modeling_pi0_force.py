@@ -145,3 +145,13 @@ def test_training_draws_follow_the_checkpointed_rng_and_leave_the_global_one_alo
     policy.training_rng.step.fill_(0)
     torch.manual_seed(123)  # the global RNG does not matter
     assert policy(batch)[0].item() == first
+
+
+def test_missing_and_lora_checkpoints_are_named_as_such(tmp_path):
+    for missing in (tmp_path / "nope", "./outputs/nope", "nope"):
+        with pytest.raises(FileNotFoundError, match="does not exist"):
+            PI0ForcePolicy.from_pretrained(missing, config=force_config())
+    (tmp_path / "lora").mkdir()
+    (tmp_path / "lora" / "adapter_config.json").write_text("{}")
+    with pytest.raises(FileNotFoundError, match="is a LoRA checkpoint"):
+        PI0ForcePolicy.from_pretrained(tmp_path / "lora")
