@@ -17,6 +17,7 @@ import argparse
 import logging
 import shutil
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -55,11 +56,22 @@ def split_force(
         raise FileExistsError(f"--output-root {output_root} already exists; choose a new folder")
     if output_root.resolve() == input_root.resolve():
         raise ValueError("--output-root must differ from --input-root: the input is never modified")
+    if output_root.resolve().is_relative_to(input_root.resolve()):
+        raise ValueError(f"--output-root {output_root} is inside --input-root {input_root}; write it elsewhere")
     if tare_frames < 0:
         raise ValueError(f"--tare-frames must be >= 0, got {tare_frames}")
+    if not (input_root / "meta" / "info.json").is_file():
+        what = "does not exist" if not input_root.exists() else "is not a LeRobot dataset (no meta/info.json)"
+        raise FileNotFoundError(f"--input-root {input_root} {what}")
     source = LeRobotDataset(input_repo_id or f"local/{input_root.name}", root=input_root)
     state_info = _check_source(source, force_slice)
     state, episodes, frames = _read_states(source)
+    shortest = min(int((episodes == e).sum()) for e in np.unique(episodes))
+    if tare_frames > shortest:
+        raise ValueError(
+            f"--tare-frames {tare_frames} is longer than the shortest episode ({shortest} frames): the tare would "
+            "subtract sustained contact force; use fewer frames from before contact"
+        )
     force = state[:, force_slice] - _episode_bias(state[:, force_slice], episodes, frames, tare_frames)
     bad = np.flatnonzero(~np.isfinite(state[:, force_slice]).all(axis=1))
     if bad.size:
@@ -72,9 +84,10 @@ def split_force(
     force_info = {"dtype": "float32", "shape": (6,), "names": FORCE_NAMES}
     kept_info = {**state_info, "shape": (int(keep.sum()),), "names": _kept_names(state_info["names"], keep)}
     repo_id = output_repo_id or f"local/{output_root.name}"
-    scratch = [output_root.with_name(f".{output_root.name}.{stage}") for stage in ("pass1", "pass2")]
-    for folder in scratch:
-        shutil.rmtree(folder, ignore_errors=True)
+    output_root.parent.mkdir(parents=True, exist_ok=True)
+    # Scratch space under a fresh name beside the output (same file system: the final rename is atomic).
+    workspace = Path(tempfile.mkdtemp(prefix=f".{output_root.name}.", dir=output_root.parent))
+    scratch = [workspace / stage for stage in ("pass1", "pass2")]
     try:
         if keep_in_state:
             _modify(source, {FORCE_KEY: (force, force_info)}, None, scratch[1], repo_id)
@@ -86,8 +99,7 @@ def split_force(
         _check_result(LeRobotDataset(repo_id, root=scratch[1]), source)
         scratch[1].rename(output_root)
     finally:
-        for folder in scratch:
-            shutil.rmtree(folder, ignore_errors=True)
+        shutil.rmtree(workspace, ignore_errors=True)
     return LeRobotDataset(repo_id, root=output_root)
 
 

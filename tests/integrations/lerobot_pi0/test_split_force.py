@@ -85,3 +85,26 @@ def test_a_non_finite_wrench_is_refused_naming_episode_and_frame(tmp_path):
     with pytest.raises(ValueError, match=r"is not finite in 1 frames \(episode 1 frame 1\); nothing was written"):
         split_force(root, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_missing_inputs_outputs_inside_the_input_and_long_tares_are_refused(source, tmp_path):
+    with pytest.raises(FileNotFoundError, match="--input-root .* does not exist"):
+        split_force(tmp_path / "missing", tmp_path / "out")
+    assert not (tmp_path / "missing").exists()  # nothing created at the input path
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match=r"is not a LeRobot dataset \(no meta/info.json\)"):
+        split_force(tmp_path / "empty", tmp_path / "out")
+    with pytest.raises(ValueError, match="is inside --input-root"):
+        split_force(source, source / "converted")
+    with pytest.raises(ValueError, match=r"--tare-frames 6 is longer than the shortest episode \(5 frames\)"):
+        split_force(source, tmp_path / "out", tare_frames=6)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+
+
+def test_scratch_folders_never_touch_an_existing_folder(source, tmp_path):
+    lookalike = tmp_path / ".out.pass1"  # the name the converter once used and deleted
+    lookalike.mkdir()
+    (lookalike / "keep.txt").write_text("mine")
+    split_force(source, tmp_path / "out")
+    assert (lookalike / "keep.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.pass1", "out"]
