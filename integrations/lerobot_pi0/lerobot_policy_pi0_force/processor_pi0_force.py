@@ -8,6 +8,7 @@ the prompt with ``config.tokenizer`` (PaliGemma's by default, as pi0; a local fo
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -15,8 +16,10 @@ from lerobot.configs.types import NormalizationMode
 from lerobot.policies.pi0.processor_pi0 import Pi0NewLineProcessor
 from lerobot.processor import (
     AbsoluteActionsProcessorStep,
+    ObservationProcessorStep,
     PolicyAction,
     PolicyProcessorPipeline,
+    ProcessorStepRegistry,
     RelativeActionsProcessorStep,
     TokenizerProcessorStep,
     make_default_policy_processor_steps,
@@ -58,12 +61,39 @@ def make_pi0_force_pre_post_processors(
         padding_side="right",
         padding="max_length",
     )
+    force = ForceShapeProcessorStep(key=config.force_key, dim=config.force_adapter.force_dim)
     return make_policy_processor_pipelines(
-        input_steps=[steps.rename_observations, steps.add_batch_dim, Pi0NewLineProcessor(), tokenizer,
+        input_steps=[steps.rename_observations, steps.add_batch_dim, force, Pi0NewLineProcessor(), tokenizer,
                      steps.to_device, relative, steps.normalize],
         output_steps=[steps.unnormalize, AbsoluteActionsProcessorStep(enabled=config.use_relative_actions,
                       relative_step=relative), steps.to_cpu],
     )  # fmt: skip
+
+
+@ProcessorStepRegistry.register(name="force_shape_check")
+@dataclass
+class ForceShapeProcessorStep(ObservationProcessorStep):
+    """Batch an unbatched force reading ([dim] -> [1, dim], which LeRobot's batching step leaves alone) and
+    refuse any other shape than [B, dim] with a message naming the key, before the normalizer broadcasts it."""
+
+    key: str = "observation.force"
+    dim: int = 6
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        force = observation.get(self.key)
+        if not isinstance(force, torch.Tensor):
+            return observation  # absent (fusion none) or not yet a tensor: the policy checks it
+        if force.shape == (self.dim,):
+            return {**observation, self.key: force.unsqueeze(0)}
+        if force.ndim != 2 or force.shape[1] != self.dim:
+            raise ValueError(f"observation {self.key!r} must have shape [{self.dim}] or [B, {self.dim}], got {list(force.shape)}")
+        return observation
+
+    def get_config(self) -> dict[str, Any]:
+        return {"key": self.key, "dim": self.dim}
+
+    def transform_features(self, features):
+        return features
 
 
 def check_force_stats(stats: dict[str, dict[str, Any]], key: str, mode: NormalizationMode, dim: int) -> None:

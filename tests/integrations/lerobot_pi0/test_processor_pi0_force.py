@@ -3,7 +3,7 @@
 import pytest
 import torch
 from lerobot.configs.types import NormalizationMode
-from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
+from lerobot_policy_pi0_force.processor_pi0_force import ForceShapeProcessorStep, make_pi0_force_pre_post_processors
 from offline_assets import install_tokenizer
 from test_modeling_pi0_force import force_config
 
@@ -61,8 +61,19 @@ def test_the_pipeline_is_pi0s_with_paligemmas_tokenizer_by_default():
     config = force_config()
     ours, theirs = make_pi0_force_pre_post_processors(config, STATS), make_pi0_pre_post_processors(config, STATS)
     for mine, reference in zip(ours, theirs, strict=True):
-        assert [type(s) for s in mine.steps] == [type(s) for s in reference.steps]
-        assert [s.get_config() for s in mine.steps] == [s.get_config() for s in reference.steps]
+        mine = [s for s in mine.steps if not isinstance(s, ForceShapeProcessorStep)]  # our one addition
+        assert [type(s) for s in mine] == [type(s) for s in reference.steps]
+        assert [s.get_config() for s in mine] == [s.get_config() for s in reference.steps]
+
+
+def test_an_unbatched_force_is_batched_and_a_wrong_shape_named():
+    install_tokenizer()
+    pre, _ = make_pi0_force_pre_post_processors(force_config(), STATS)
+    single = {"observation.force": FORCE[0].clone(), "observation.state": torch.zeros(5), "task": "press the button"}
+    out = pre(single)["observation.force"]
+    assert out.shape == (1, 6) and torch.allclose(out, (FORCE - STATS["observation.force"]["mean"]) / 2.0)
+    with pytest.raises(ValueError, match=r"observation 'observation.force' must have shape \[6\] or \[B, 6\], got \[1, 3\]"):
+        pre({"observation.force": torch.zeros(1, 3), "observation.state": torch.zeros(1, 5), "task": ["press"]})
 
 
 def test_non_finite_force_statistics_are_refused_naming_the_statistic():
