@@ -24,7 +24,7 @@ import numpy as np
 from . import commands
 from .cells import summarize_eval
 from .commands import Layout
-from .plan import FORCE_REPLAY, NOMINAL, Plan
+from .plan import FORCE_REPLAY, NOMINAL, Plan, parse_plan
 from .scheduler import ProcessRunner, Stage, StageFailed
 
 PLAN_FILE = "plan.toml"
@@ -35,8 +35,6 @@ def claim_folder(folder: Path, plan: Plan) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     stored = folder / PLAN_FILE
     if stored.is_file():
-        from .plan import parse_plan
-
         if parse_plan(stored.read_text()).digest != plan.digest:
             raise ValueError(
                 f"{folder} holds the results of a different plan ({stored}); use another folder, "
@@ -131,7 +129,9 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     folder, checkpoint = layout.train_dir(task, fusion), layout.checkpoint(task, fusion)
     partial = layout.stage_record(stage).with_suffix(".partial.json")
     spent = json.loads(partial.read_text())["wall_s"] if partial.is_file() else 0.0
-    if checkpoint.is_dir():
+    if trained_steps(checkpoint) == plan.train.steps:  # finished, but cut off before its marker was written
+        argv = None
+    elif checkpoint.is_dir():
         argv = commands.resume_argv(layout, task, fusion)
     else:
         if folder.exists():  # started but never checkpointed: lerobot-train refuses an existing folder
@@ -139,7 +139,8 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
         argv = commands.train_argv(plan, layout, task, fusion, device)
     start = time.perf_counter()
     try:
-        runner.run(argv, layout.log(stage))
+        if argv is not None:
+            runner.run(argv, layout.log(stage))
     finally:
         partial.parent.mkdir(parents=True, exist_ok=True)
         partial.write_text(json.dumps({"wall_s": spent + time.perf_counter() - start}))

@@ -95,3 +95,52 @@ def test_force_traces_are_one_per_recorded_episode(tmp_path):
     assert write_force_traces(tmp_path, tmp_path / "t.npy") == 2
     traces = np.load(tmp_path / "t.npy")
     assert traces.shape == (2, 3, 6) and traces[1, :, 0].tolist() == [7, 8, 8]
+
+
+class FakeRunner:
+    """Stands in for lerobot-train: records the argv and leaves a checkpoint at ``reach``."""
+
+    def __init__(self, layout, reach):
+        self.layout, self.reach, self.argvs = layout, reach, []
+
+    def run(self, argv, log):
+        self.argvs.append(argv)
+        if self.reach is not None:
+            checkpoint(self.layout, self.reach)
+
+
+def checkpoint(layout, step):
+    folder = layout.train_dir("press_pump", "none") / "checkpoints"
+    (folder / f"{step:06d}" / "training_state").mkdir(parents=True, exist_ok=True)
+    (folder / f"{step:06d}" / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
+    (folder / f"{step:06d}" / "pretrained_model").mkdir(exist_ok=True)
+    if (folder / "last").is_symlink():
+        (folder / "last").unlink()
+    (folder / "last").symlink_to(f"{step:06d}")
+
+
+def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_finished_one(tmp_path, monkeypatch):
+    from force_adapter_bench import pipeline
+
+    monkeypatch.setattr(pipeline, "_parameters", lambda checkpoint: 7)
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 4\n')
+    layout = Layout(tmp_path / "o", tmp_path / "r")
+    marker = layout.stage_record("train/press_pump/none")
+
+    layout.train_dir("press_pump", "none").mkdir(parents=True)  # started, never checkpointed
+    runner = FakeRunner(layout, reach=2)
+    with pytest.raises(StageFailed, match="ended at step 2, not 4"):
+        pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+    assert "--steps=4" in runner.argvs[0] and not marker.exists()
+
+    runner = FakeRunner(layout, reach=4)
+    pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+    assert runner.argvs[0][1:] == [f"--config_path={layout.checkpoint('press_pump', 'none')}/train_config.json",
+                                   "--resume=true"]  # fmt: skip
+    done = json.loads(marker.read_text())
+    assert done["steps"] == 4 and done["parameters"] == 7 and done["wall_s"] >= 0
+
+    marker.unlink()  # finished but cut off before the marker: nothing is run again
+    runner = FakeRunner(layout, reach=None)
+    pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+    assert runner.argvs == [] and marker.is_file()
