@@ -88,18 +88,24 @@ def test_bad_requests_are_refused(recorded, tmp_path):
         record("press_pump", 0, tmp_path / "none")
 
 
-def test_ctrl_c_leaves_a_valid_dataset_of_the_finished_episodes(tmp_path):
-    root = tmp_path / "stopped"
-    command = [str(Path(sys.executable).parent / "forcesim-record"), "--task", "press_pump", "--episodes", "30",
-               "--root", str(root), "--image-size", "64"]  # fmt: skip
+def interrupt_recording(task: str, episodes: int, root: Path, size: int, when: str) -> tuple[int, str]:
+    """Run forcesim-record, send Ctrl-C once its progress bar shows ``when``; (exit code, stderr)."""
+    command = [str(Path(sys.executable).parent / "forcesim-record"), "--task", task, "--episodes", str(episodes),
+               "--root", str(root), "--image-size", str(size)]  # fmt: skip
     process = subprocess.Popen(command, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip
     seen = ""
-    while " 2/30 " not in seen and process.poll() is None:  # tqdm's progress: two episodes done
+    while when not in seen and process.poll() is None:
         seen += process.stderr.read(1)
     process.send_signal(signal.SIGINT)
-    out, _ = process.communicate(timeout=120)
-    assert process.returncode == 0, out
+    _, err = process.communicate(timeout=120)
+    return process.returncode, err
+
+
+def test_ctrl_c_leaves_a_valid_dataset_of_the_finished_episodes(tmp_path):
+    root = tmp_path / "stopped"
+    code, err = interrupt_recording("press_pump", 30, root, 64, when=" 2/30 ")  # two episodes done
+    assert code == 0, err
     dataset = LeRobotDataset("local/stopped", root=root)
     assert 2 <= dataset.meta.total_episodes < 30
     assert len(dataset) == dataset.meta.total_frames
@@ -116,14 +122,5 @@ def test_a_non_finite_force_frame_is_never_recorded(tmp_path, monkeypatch):
 
 
 def test_ctrl_c_before_the_first_episode_leaves_nothing_behind(tmp_path):
-    root = tmp_path / "early"
-    command = [str(Path(sys.executable).parent / "forcesim-record"), "--task", "insert_plug", "--episodes", "3",
-               "--root", str(root), "--image-size", "32"]  # fmt: skip
-    process = subprocess.Popen(command, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                               env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip
-    seen = ""
-    while " 0/3 " not in seen and process.poll() is None:  # the bar is up: the first episode runs
-        seen += process.stderr.read(1)
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=120)
-    assert process.returncode == 2 and "no episode was recorded" in err and not root.exists()
+    code, err = interrupt_recording("insert_plug", 3, tmp_path / "early", 32, when=" 0/3 ")  # the first one runs
+    assert code == 2 and "no episode was recorded" in err and not (tmp_path / "early").exists()
