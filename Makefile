@@ -11,13 +11,13 @@ export PYTHONUNBUFFERED := 1
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml integrations/lerobot_pi0/pyproject.toml sim/pyproject.toml bench/pyproject.toml scripts/find_python.sh
+$(STAMP): pyproject.toml integrations/lerobot_pi0/pyproject.toml sim/pyproject.toml bench/pyproject.toml integrations/lerobot_robot_ft/pyproject.toml scripts/find_python.sh
 	@if ! $(BIN)/python -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' 2>/dev/null; then \
 		rm -rf $(VENV) && python=$$(scripts/find_python.sh) && echo "creating $(VENV) with $$python" && \
 		$$python -m venv $(VENV); \
 	fi
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_pi0 -e sim -e bench
+	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_pi0 -e integrations/lerobot_robot_ft -e sim -e bench
 	@# torchcodec finds no FFmpeg libraries here and LeRobot falls back to pyav after a 100-line traceback;
 	@# without torchcodec LeRobot picks pyav with a one-line warning.
 	$(BIN)/python -m pip uninstall --quiet --yes torchcodec
@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/sim_speed.py
 	$(BIN)/python benchmarks/sim_experts.py --episodes 50 --variants all --workers 2
 	$(BIN)/python benchmarks/sim_stability.py --episodes 500 --workers 2
+	$(BIN)/python benchmarks/ft_sensor_read.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,45 @@
+"""The force/torque sensor interface: the latest reading, never a stale or failed one passed on silently."""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class SensorError(RuntimeError):
+    """The sensor reported a fault, or cannot be reached."""
+
+
+class StaleReading(SensorError):
+    """The newest reading is older than the sensor's timeout: the stream stalled."""
+
+
+@dataclass(frozen=True)
+class WrenchReading:
+    """One reading: ``wrench`` [6] = (Fx, Fy, Fz) in N and (Tx, Ty, Tz) in N m, in the sensor's own frame,
+    tared; ``age_s`` how long ago it arrived; ``sequence`` the device's sample counter."""
+
+    wrench: np.ndarray
+    age_s: float
+    sequence: int
+
+
+class ForceTorqueSensor(abc.ABC):
+    """A 6-axis F/T sensor. `read` returns at once (it never waits for the device) and raises
+    `StaleReading` if the newest reading is older than the timeout, `SensorError` on a device fault."""
+
+    @abc.abstractmethod
+    def connect(self) -> None:
+        """Start the stream; raise `SensorError` if no reading arrives in time."""
+
+    @abc.abstractmethod
+    def read(self) -> WrenchReading: ...
+
+    @abc.abstractmethod
+    def tare(self, samples: int = 100) -> np.ndarray:
+        """Average the next ``samples`` readings and subtract that bias from every later one; returns it [6]."""
+
+    @abc.abstractmethod
+    def disconnect(self) -> None: ...
