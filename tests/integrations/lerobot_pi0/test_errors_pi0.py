@@ -58,7 +58,7 @@ def test_wrapping_twice_and_unwrapping_an_unwrapped_policy(make_policy):
 
 def test_unsupported_policy_class():
     with pytest.raises(
-        TypeError, match=r"unsupported policy class torch.nn.modules.linear.Linear; registered hosts: \['lerobot_pi0'\]"
+        TypeError, match=r"unsupported policy class torch.nn.modules.linear.Linear; registered hosts: \[.*'lerobot_pi0'"
     ):
         wrap_policy(nn.Linear(2, 2))
     with pytest.raises(TypeError, match="unsupported policy class"):
