@@ -166,8 +166,10 @@ class ForceSimEnv(gym.Env):
             view = StepView(self.data.site_xpos[self._tcp].copy(), -rotation @ tared[:3], tared, self.data.time)
             self.task.record_wrench(view)
             self.task.update(self.model, self.data, view)
-        success = not unstable and self.task.succeeded()
-        failed = unstable or self.task.failed()
+        # Python bools: a numpy bool in info makes gymnasium's vector envs pad the other envs with None,
+        # which lerobot-eval cannot turn into a tensor.
+        success = bool(not unstable and self.task.succeeded())
+        failed = bool(unstable or self.task.failed())
         info = {"is_success": success, "unstable": unstable, **self.episode_metrics()}
         if success or failed or self.steps >= self.task.max_steps:  # the episode's end (max_steps: its time limit)
             self._write_metrics(info)

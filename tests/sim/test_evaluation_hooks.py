@@ -82,3 +82,20 @@ def test_the_lerobot_config_passes_the_evaluation_options_and_tasks_pickle():
 def test_an_unknown_task_or_variant_lists_the_known_ones(settings, message):
     with pytest.raises(ValueError, match=message):
         ForceSimEnvConfig(**settings).gym_id
+
+
+def test_vector_envs_report_success_as_bools_when_one_episode_ends_early():
+    """A numpy bool in info made gymnasium pad the other envs with None, which crashed lerobot-eval."""
+    env = ForceSimEnvConfig(task="insert_plug", image_size=32).create_envs(2, use_async_envs=False)["forcesim"][0]
+    try:
+        env.reset(seed=[1, 2])
+        action = np.zeros((2, 6), np.float32)
+        action[0, 2] = -0.01  # env 0 drives the plug into the cover until the force limit ends its episode
+        for _ in range(120):
+            *_, terminated, _, info = env.step(action)
+            if terminated.any():
+                break
+        assert terminated.tolist() == [True, False]
+        assert info["is_success"].dtype == np.bool_ and info["final_info"]["is_success"].dtype == np.bool_
+    finally:
+        env.close()
