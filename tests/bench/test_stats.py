@@ -11,6 +11,7 @@ from force_adapter_bench.stats import intervals_overlap, wilson_interval
 )  # fmt: skip
 def test_wilson_interval_matches_known_values(k, n, low, high):
     assert wilson_interval(k, n) == pytest.approx((low, high), abs=1e-5)
+    assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0
 
 
 def test_bad_counts_are_refused_and_overlap_is_inclusive():
