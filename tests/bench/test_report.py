@@ -62,8 +62,10 @@ def test_the_verdict_says_when_a_policy_does_not_use_force():
 
 
 def test_the_report_renders_the_tables_and_the_plots(tmp_path):
-    cells = [cell("press_pump", "none", "nominal", 1), cell("press_pump", "fvlmoe", "nominal", 4),
-             cell("press_pump", "fvlmoe", "force_zero", 0), cell("press_pump", "fvlmoe", "force_replay", 1)]  # fmt: skip
+    zero = cell("press_pump", "fvlmoe", "force_zero", 0)
+    zero["wilson95"][0] = 1e-17  # a bound a hair past the rate, as rounding left in early result files
+    cells = [cell("press_pump", "none", "nominal", 1), cell("press_pump", "fvlmoe", "nominal", 4), zero,
+             cell("press_pump", "fvlmoe", "force_replay", 1)]
     for c in cells:
         (tmp_path / "cells").mkdir(exist_ok=True)
         (tmp_path / "cells" / f"{c['task']}__{c['fusion']}__{c['condition']}.json").write_text(json.dumps(c))
