@@ -207,7 +207,9 @@ def plot(plan: Plan, cells: dict, folder: Path) -> list[Path]:
                 low, high = (100 * cell["wilson95"][0], 100 * cell["wilson95"][1]) if name == "success_rate.png" else (ys[-1], ys[-1])
                 errors[0].append(max(0.0, ys[-1] - low))  # rounding can put a bound a hair past the rate
                 errors[1].append(max(0.0, high - ys[-1]))
-            ax.bar(xs, ys, width, yerr=errors if name == "success_rate.png" else None, capsize=2, label=fusion)
+            if xs:  # one colour per fusion in every plot; unfinished fusions are left out of the legend
+                ax.bar(xs, ys, width, yerr=errors if name == "success_rate.png" else None, capsize=2, label=fusion,
+                       color=f"C{i}")  # fmt: skip
         ax.set_xticks(range(len(groups)), [f"{t}\n{c}" for t, c in groups], fontsize=7, rotation=30 if len(groups) > 6 else 0)
         ax.set_ylabel(ylabel)
         ax.legend(fontsize=8)
