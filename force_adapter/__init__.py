@@ -1,12 +1,13 @@
 """force-adapter: give pi0-style vision-language-action policies a sense of touch (ForceVLA)."""
 
-from .config import ForceAdapterConfig, HostSpec
+from .config import ConfigError, ForceAdapterConfig, HostSpec
 from .fvlmoe import FVLMoE, FVLMoEOutput
 from .hosts import PolicyHost, find_host, register_host, registered_hosts
 from .moe import RouterStats, SparseMoE
 from .wrap import unwrap_policy, wrap_policy
 
 __all__ = [
+    "ConfigError",
     "FVLMoE",
     "FVLMoEOutput",
     "ForceAdapterConfig",

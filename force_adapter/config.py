@@ -1,7 +1,8 @@
 """`ForceAdapterConfig`: every knob of the force adapter, with the ForceVLA paper's defaults.
 
 Widths and the guidance horizon default to ``None``, meaning "take it from the host policy";
-`resolve` fills them in and checks that explicit values agree with the host.
+`resolve` fills them in and checks that explicit values agree with the host. Every bad value raises
+`ConfigError`, naming the option, what was expected and what came.
 """
 
 from __future__ import annotations
@@ -17,6 +18,16 @@ Injection = Literal["suffix_embeddings", "expert_output"]
 
 FUSIONS: tuple[str, ...] = get_args(Fusion)
 INJECTIONS: tuple[str, ...] = get_args(Injection)
+
+
+class ConfigError(Exception):
+    """An option has a value it cannot take; the message names the option.
+
+    Deliberately not a ``ValueError``: LeRobot's command-line parser (draccus) replaces a
+    ``ValueError`` or ``TypeError`` raised while it builds a config with "Couldn't instantiate
+    class ...", hiding the reason, while any other exception's message reaches the user together
+    with the path of the flag (``--policy.force_adapter...``).
+    """
 
 
 @dataclass(frozen=True)
@@ -79,30 +90,30 @@ class ForceAdapterConfig:
         _check_choice("fusion", self.fusion, FUSIONS)
         _check_choice("injection", self.injection, INJECTIONS)
         if not isinstance(self.force_key, str) or not self.force_key:
-            raise ValueError(f"force_key must be a non-empty string, got {self.force_key!r}")
+            raise ConfigError(f"force_key must be a non-empty string, got {self.force_key!r}")
         for name in ("force_dim", "num_heads", "num_experts", "top_k"):
             _check_positive_int(name, getattr(self, name))
         for name in ("vlm_width", "expert_width", "horizon", "head_dim", "expert_hidden"):
             if getattr(self, name) is not None:
                 _check_positive_int(name, getattr(self, name))
         if self.top_k > self.num_experts:
-            raise ValueError(f"top_k must be <= num_experts ({self.num_experts}), got {self.top_k}")
+            raise ConfigError(f"top_k must be <= num_experts ({self.num_experts}), got {self.top_k}")
         if not self.mlp_ratio > 0:
-            raise ValueError(f"mlp_ratio must be > 0, got {self.mlp_ratio}")
+            raise ConfigError(f"mlp_ratio must be > 0, got {self.mlp_ratio}")
         for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter", "mlp_ratio"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                raise ValueError(f"{name} must be a finite number, got {value!r}")
+                raise ConfigError(f"{name} must be a finite number, got {value!r}")
         for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter"):
             if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+                raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
         for name in ("vlm_gradient", "zero_init_output"):
             if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+                raise ConfigError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.router_jitter >= 1:
-            raise ValueError(f"router_jitter must be < 1 (noise is U(1-eps, 1+eps)), got {self.router_jitter}")
+            raise ConfigError(f"router_jitter must be < 1 (noise is U(1-eps, 1+eps)), got {self.router_jitter}")
         if self.vlm_width is not None and self.head_dim is None and self.vlm_width % self.num_heads:
-            raise ValueError(
+            raise ConfigError(
                 f"vlm_width ({self.vlm_width}) must be divisible by num_heads ({self.num_heads}) "
                 "unless head_dim is given"
             )
@@ -123,9 +134,9 @@ class ForceAdapterConfig:
         for name, expected in values.items():
             given = getattr(self, name)
             if given is not None and given != expected:
-                raise ValueError(f"{name}={given} disagrees with the host policy, which has {name}={expected}")
+                raise ConfigError(f"{name}={given} disagrees with the host policy, which has {name}={expected}")
         if self.fusion == "state_concat" and host.state_dim + self.force_dim > host.max_state_dim:
-            raise ValueError(
+            raise ConfigError(
                 f"fusion='state_concat' needs state_dim + force_dim <= max_state_dim, got "
                 f"{host.state_dim} + {self.force_dim} > {host.max_state_dim}"
             )
@@ -139,7 +150,7 @@ class ForceAdapterConfig:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ValueError(f"unknown ForceAdapterConfig keys {unknown}; expected a subset of {sorted(known)}")
+            raise ConfigError(f"unknown ForceAdapterConfig keys {unknown}; expected a subset of {sorted(known)}")
         return cls(**data)
 
     def to_json(self) -> str:
@@ -152,9 +163,9 @@ class ForceAdapterConfig:
 
 def _check_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
     if value not in choices:
-        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+        raise ConfigError(f"{name} must be one of {list(choices)}, got {value!r}")
 
 
 def _check_positive_int(name: str, value: object) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-        raise ValueError(f"{name} must be a positive int, got {value!r}")
+        raise ConfigError(f"{name} must be a positive int, got {value!r}")

@@ -1,6 +1,6 @@
 import pytest
 
-from force_adapter import ForceAdapterConfig, HostSpec
+from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
 
 HOST = HostSpec(vlm_width=2048, expert_width=1024, chunk_size=50, state_dim=7, max_state_dim=32)
 
@@ -27,13 +27,13 @@ def test_resolve_takes_widths_and_horizon_from_the_host():
 
 @pytest.mark.parametrize(("field", "value"), [("vlm_width", 1024), ("expert_width", 2048), ("horizon", 10)])
 def test_resolve_rejects_values_that_disagree_with_the_host(field, value):
-    with pytest.raises(ValueError, match=rf"{field}={value} disagrees with the host policy, which has {field}="):
+    with pytest.raises(ConfigError, match=rf"{field}={value} disagrees with the host policy, which has {field}="):
         ForceAdapterConfig(**{field: value}).resolve(HOST)
 
 
 def test_state_concat_must_fit_in_max_state_dim():
     host = HostSpec(vlm_width=64, expert_width=32, chunk_size=8, state_dim=28, max_state_dim=32)
-    with pytest.raises(ValueError, match=r"state_dim \+ force_dim <= max_state_dim, got 28 \+ 6 > 32"):
+    with pytest.raises(ConfigError, match=r"state_dim \+ force_dim <= max_state_dim, got 28 \+ 6 > 32"):
         ForceAdapterConfig(fusion="state_concat").resolve(host)
 
 
@@ -46,7 +46,7 @@ def test_round_trips_through_dict_and_json():
 
 
 def test_from_dict_rejects_unknown_keys():
-    with pytest.raises(ValueError, match=r"unknown ForceAdapterConfig keys \['num_expert'\]"):
+    with pytest.raises(ConfigError, match=r"unknown ForceAdapterConfig keys \['num_expert'\]"):
         ForceAdapterConfig.from_dict({"num_expert": 4})
 
 
@@ -72,5 +72,5 @@ def test_from_dict_rejects_unknown_keys():
     ],
 )
 def test_invalid_values_are_rejected_with_the_field_name(kwargs, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ConfigError, match=message):
         ForceAdapterConfig(**kwargs)

@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch import nn
 
-from force_adapter import ForceAdapterConfig, register_host, unwrap_policy, wrap_policy
+from force_adapter import ConfigError, ForceAdapterConfig, register_host, unwrap_policy, wrap_policy
 from force_adapter.testing import ToyHost, ToyPolicy, toy_batch
 
 register_host(ToyHost())
@@ -29,7 +29,7 @@ def test_the_config_is_resolved_against_the_policy():
     wrapped = wrap_policy(toy())
     assert (wrapped.force_adapter_config.vlm_width, wrapped.force_adapter_config.expert_width) == (16, 8)
     assert wrapped.force_adapter_config.horizon == 3
-    with pytest.raises(ValueError, match="horizon=5 disagrees with the host policy, which has horizon=3"):
+    with pytest.raises(ConfigError, match="horizon=5 disagrees with the host policy, which has horizon=3"):
         wrap_policy(toy(), ForceAdapterConfig(horizon=5))
 
 

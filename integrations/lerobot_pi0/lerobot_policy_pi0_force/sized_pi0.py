@@ -20,6 +20,8 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import nn
 from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
 
+from force_adapter import ConfigError
+
 from .pretrained_weights import FORCE_CONFIG_FILE
 
 PI0_NUM_HEADS = 8  # hard-coded in LeRobot's joint attention (compute_layer_complete)
@@ -50,22 +52,25 @@ class SizedPI0Config(PI0Config):
     vocab_size: int = 257_152
 
     def __post_init__(self) -> None:
-        super().__post_init__()
+        try:
+            super().__post_init__()
+        except ValueError as error:  # pi0's own checks: as ConfigError, so that the CLI shows the reason
+            raise ConfigError(str(error)) from error
         for name in (
             "vlm_width", "vlm_mlp_dim", "expert_width", "expert_mlp_dim", "depth", "head_dim", "num_kv_heads",
             "vision_width", "vision_depth", "vision_mlp_dim", "vision_heads", "vision_patch_size", "vocab_size",
         ):  # fmt: skip
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise ValueError(f"{name} must be a positive int, got {value!r}")
+                raise ConfigError(f"{name} must be a positive int, got {value!r}")
         if PI0_NUM_HEADS % self.num_kv_heads:
-            raise ValueError(f"num_kv_heads must divide pi0's {PI0_NUM_HEADS} heads, got {self.num_kv_heads}")
+            raise ConfigError(f"num_kv_heads must divide pi0's {PI0_NUM_HEADS} heads, got {self.num_kv_heads}")
         if self.vision_width % self.vision_heads:
-            raise ValueError(
+            raise ConfigError(
                 f"vision_width ({self.vision_width}) must be divisible by vision_heads ({self.vision_heads})"
             )
         if self.image_resolution[0] % self.vision_patch_size:
-            raise ValueError(
+            raise ConfigError(
                 f"image_resolution {tuple(self.image_resolution)} must be a multiple of vision_patch_size "
                 f"({self.vision_patch_size})"
             )

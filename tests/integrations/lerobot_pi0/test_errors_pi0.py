@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch import nn
 
-from force_adapter import ForceAdapterConfig, unwrap_policy, wrap_policy
+from force_adapter import ConfigError, ForceAdapterConfig, unwrap_policy, wrap_policy
 
 
 @pytest.fixture(params=["fvlmoe", "state_concat"])
@@ -39,11 +39,11 @@ def test_bad_force_tensors(wrapped, make_batch, force, error, message):
 
 
 def test_config_that_disagrees_with_the_host(make_policy):
-    with pytest.raises(ValueError, match="vlm_width=128 disagrees with the host policy, which has vlm_width=64"):
+    with pytest.raises(ConfigError, match="vlm_width=128 disagrees with the host policy, which has vlm_width=64"):
         wrap_policy(make_policy(), ForceAdapterConfig(vlm_width=128))
-    with pytest.raises(ValueError, match="horizon=50 disagrees with the host policy, which has horizon=6"):
+    with pytest.raises(ConfigError, match="horizon=50 disagrees with the host policy, which has horizon=6"):
         wrap_policy(make_policy(), ForceAdapterConfig(horizon=50))
-    with pytest.raises(ValueError, match=r"state_dim \+ force_dim <= max_state_dim, got 5 \+ 6 > 8"):
+    with pytest.raises(ConfigError, match=r"state_dim \+ force_dim <= max_state_dim, got 5 \+ 6 > 8"):
         wrap_policy(make_policy(max_state_dim=8), ForceAdapterConfig(fusion="state_concat"))
 
 

@@ -6,6 +6,8 @@ from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PI0Pytorch
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Pytorch
 
+from force_adapter import ConfigError
+
 
 def test_default_sizes_reproduce_the_full_pi0_state_dict():
     with torch.device("meta"):
@@ -26,5 +28,5 @@ def test_default_sizes_reproduce_the_full_pi0_state_dict():
     ],
 )
 def test_invalid_sizes_are_rejected(kwargs, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ConfigError, match=message):
         SizedPI0Config.tiny(**kwargs)
