@@ -13,15 +13,16 @@ pi0 reads only ``observation.state`` and images, so the type changes nothing els
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from lerobot.configs import PreTrainedConfig
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
+from lerobot.policies.pi0.modeling_pi0 import PI0Policy
 
 from force_adapter import ForceAdapterConfig
 
-from .sized_pi0 import SizedPI0Config
+from .sized_pi0 import SizedPI0Config, model_sizes
 
 PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"  # what pi0's own processor uses
 
@@ -45,6 +46,21 @@ class PI0ForceConfig(SizedPI0Config):
         if Path(self.tokenizer).is_dir():  # saved processors must find it from any working directory
             self.tokenizer = str(Path(self.tokenizer).resolve())
         self.normalization_mapping = {**self.normalization_mapping, FeatureType.ENV.value: self.force_normalization}
+
+    @classmethod
+    def of_wrapped(cls, policy: PI0Policy, adapter: ForceAdapterConfig) -> PI0ForceConfig:
+        """The ``pi0_force`` config equal to a `wrap_policy`'d pi0: its config's fields, its model's
+        sizes, its adapter and (if its features lack it) the force feature, so that a checkpoint of
+        it loads as ``pi0_force`` everywhere, ``lerobot-eval`` included."""
+        base = policy.config
+        names = {f.name for f in fields(cls) if f.init} & {f.name for f in fields(base) if f.init}
+        values = {name: getattr(base, name) for name in names} | model_sizes(policy.model)
+        values["input_features"] = dict(base.input_features)
+        if adapter.reads_force:
+            force = PolicyFeature(type=FeatureType.ENV, shape=(adapter.force_dim,))
+            values["input_features"].setdefault(adapter.force_key, force)
+        mode = base.normalization_mapping.get(FeatureType.ENV.value, NormalizationMode.MEAN_STD)
+        return cls(**values | {"force_adapter": adapter, "force_normalization": mode})
 
     @property
     def force_key(self) -> str:

@@ -32,7 +32,9 @@ from torch import Tensor
 from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
 from force_adapter.force_input import get_force
 
+from .configuration_pi0_force import PI0ForceConfig
 from .pretrained_weights import FORCE_CONFIG_FILE, checkpoint_file, hub_kwargs, load_strict
+from .sized_pi0 import SizedPI0Policy
 from .split_pass import KeyValue, run_prefix, run_suffix
 
 ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
@@ -182,7 +184,11 @@ class ForceAwarePI0Policy(PI0Policy):
         return actions
 
     def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
+        """pi0's files plus ``force_adapter.json``; a wrapped `PI0Policy` or `SizedPI0Policy` is saved
+        with its equal ``pi0_force`` config, so that ``lerobot-eval --policy.path`` loads it force-aware."""
         super()._save_pretrained(save_directory, state_dict)
+        if not isinstance(self.config, PI0ForceConfig) and self.force_base_class in (PI0Policy, SizedPI0Policy):
+            PI0ForceConfig.of_wrapped(self, self.force_adapter_config)._save_pretrained(Path(save_directory))
         (Path(save_directory) / CONFIG_FILE).write_text(self.force_adapter_config.to_json())
 
     @classmethod
@@ -190,15 +196,18 @@ class ForceAwarePI0Policy(PI0Policy):
         """Rebuild the base policy, wrap it with the saved adapter config and load every weight strictly.
 
         The way to load a checkpoint saved from a `wrap_policy`'d policy, in any process:
-        ``ForceAwarePI0Policy.from_pretrained(path)`` rebuilds the policy class its config names (a
-        wrapped class's own ``from_pretrained`` rebuilds its base class). Unlike LeRobot's loader, a
-        missing or unexpected key is an error, never random weights.
+        ``ForceAwarePI0Policy.from_pretrained(path)`` rebuilds the policy class its config names
+        (``pi0_force`` for a wrapped `PI0Policy`; a wrapped class's own ``from_pretrained``
+        rebuilds its base class). Unlike LeRobot's loader, a missing or unexpected key is an error,
+        never random weights.
         """
         source = str(pretrained_name_or_path)
         weights_file = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
         config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
         adapter_config = ForceAdapterConfig.from_json(checkpoint_file(source, CONFIG_FILE, **kwargs).read_text())
         base = getattr(cls, "force_base_class", None) or get_policy_class(config.type)
+        if issubclass(base, ForceAwarePI0Policy):  # a class that attaches the adapter itself (pi0_force)
+            return base.from_pretrained(source, config=config, **kwargs)
         policy = wrap_policy(base(config), adapter_config)
         weights = load_file(str(weights_file))
         load_strict(policy, weights, source)

@@ -30,6 +30,10 @@ TINY_SIZES = {
     "vision_width": 32, "vision_depth": 2, "vision_mlp_dim": 64, "vision_heads": 2, "vocab_size": 1024,
     "image_resolution": (56, 56),
 }  # fmt: skip
+SIZE_FIELDS = (
+    "vlm_width", "vlm_mlp_dim", "expert_width", "expert_mlp_dim", "depth", "head_dim", "num_kv_heads",
+    "vision_width", "vision_depth", "vision_mlp_dim", "vision_heads", "vision_patch_size", "vocab_size",
+)  # fmt: skip
 
 
 @PreTrainedConfig.register_subclass("pi0_sized")
@@ -56,10 +60,7 @@ class SizedPI0Config(PI0Config):
             super().__post_init__()
         except ValueError as error:  # pi0's own checks: as ConfigError, so that the CLI shows the reason
             raise ConfigError(str(error)) from error
-        for name in (
-            "vlm_width", "vlm_mlp_dim", "expert_width", "expert_mlp_dim", "depth", "head_dim", "num_kv_heads",
-            "vision_width", "vision_depth", "vision_mlp_dim", "vision_heads", "vision_patch_size", "vocab_size",
-        ):  # fmt: skip
+        for name in SIZE_FIELDS:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
                 raise ConfigError(f"{name} must be a positive int, got {value!r}")
@@ -79,6 +80,21 @@ class SizedPI0Config(PI0Config):
     def tiny(cls, **overrides) -> SizedPI0Config:
         """A 2-layer pi0 (VLM width 64, expert 32, SigLIP 32, 56 px, vocabulary 1024) for tests and demos."""
         return cls(**{**TINY_SIZES, **overrides})
+
+
+def model_sizes(model: PI0Pytorch) -> dict[str, int]:
+    """The `SizedPI0Config` size fields of a built pi0 model, whatever config built it."""
+    vlm = model.paligemma_with_expert.paligemma.config
+    text, vision = vlm.text_config, vlm.vision_config
+    expert = model.paligemma_with_expert.gemma_expert.config
+    return {
+        "vlm_width": text.hidden_size, "vlm_mlp_dim": text.intermediate_size, "expert_width": expert.hidden_size,
+        "expert_mlp_dim": expert.intermediate_size, "depth": text.num_hidden_layers, "head_dim": text.head_dim,
+        "num_kv_heads": text.num_key_value_heads, "vision_width": vision.hidden_size,
+        "vision_depth": vision.num_hidden_layers, "vision_mlp_dim": vision.intermediate_size,
+        "vision_heads": vision.num_attention_heads, "vision_patch_size": vision.patch_size,
+        "vocab_size": text.vocab_size,
+    }  # fmt: skip
 
 
 class SizedPaliGemmaWithExpert(PaliGemmaWithExpertModel):

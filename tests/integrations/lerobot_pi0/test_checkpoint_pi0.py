@@ -7,7 +7,10 @@ import sys
 import pytest
 import torch
 from conftest import seeded
-from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+from lerobot_policy_pi0_force import PI0ForceConfig
+from lerobot_policy_pi0_force.force_aware import ForceAwarePI0Policy
+from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
+from lerobot_policy_pi0_force.sized_pi0 import SIZE_FIELDS, SizedPI0Policy
 from safetensors.torch import load_file, save_file
 
 from force_adapter import ForceAdapterConfig, wrap_policy
@@ -85,5 +88,42 @@ def test_a_wrapped_checkpoint_loads_in_a_new_process_and_never_as_a_force_blind_
                            str(tmp_path / "actions.pt")], capture_output=True, text=True, check=False)  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert torch.equal(torch.load(tmp_path / "actions.pt"), expected)
+    assert "Could not load state dict" not in done.stderr
     with pytest.raises(ValueError, match="is a force-aware checkpoint .* would load it without its force adapter"):
         SizedPI0Policy.from_pretrained(tmp_path / "ckpt")
+
+
+def test_a_wrapped_pi0_is_saved_as_the_equal_pi0_force_checkpoint(make_policy, make_batch, tmp_path):
+    """So that ``lerobot-eval --policy.path`` (LeRobot's factory, by config type) loads it force-aware."""
+    adapter = ForceAdapterConfig(zero_init_output=False, num_experts=3)
+    policy = wrap_policy(make_policy(), adapter).eval()
+    policy.save_pretrained(tmp_path)
+    saved = json.loads((tmp_path / "config.json").read_text())
+    assert saved["type"] == "pi0_force" and saved["force_adapter"]["num_experts"] == 3
+    assert {name: saved[name] for name in SIZE_FIELDS} == {name: getattr(policy.config, name) for name in SIZE_FIELDS}
+    assert saved["input_features"]["observation.force"] == {"type": "ENV", "shape": [6]}  # the base's lacked it
+    assert "observation.force" not in policy.config.input_features  # the wrapped policy's own config is unchanged
+
+    batch = make_batch()
+    expected = seeded(lambda: policy.predict_action_chunk(batch))
+    for loader in (PI0ForcePolicy, ForceAwarePI0Policy, type(policy)):
+        loaded = loader.from_pretrained(tmp_path)
+        assert isinstance(loaded.config, PI0ForceConfig) and loaded.force_adapter_config == policy.force_adapter_config
+        assert torch.equal(seeded(lambda loaded=loaded: loaded.predict_action_chunk(batch)), expected), loader
+    assert type(ForceAwarePI0Policy.from_pretrained(tmp_path)) is PI0ForcePolicy
+
+
+def test_the_pi0_force_config_of_lerobots_own_pi0_builds_the_same_model():
+    from types import SimpleNamespace
+
+    from lerobot.policies.pi0.configuration_pi0 import PI0Config
+    from lerobot.policies.pi0.modeling_pi0 import PI0Pytorch
+    from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Pytorch
+
+    with torch.device("meta"):
+        pi0 = SimpleNamespace(config=PI0Config(device="cpu", n_action_steps=10), model=PI0Pytorch(PI0Config()))
+        config = PI0ForceConfig.of_wrapped(pi0, ForceAdapterConfig())
+        rebuilt = SizedPI0Pytorch(config)
+    assert config.n_action_steps == 10 and config.force_adapter == ForceAdapterConfig()
+    shapes = {k: tuple(v.shape) for k, v in pi0.model.state_dict().items()}
+    assert {k: tuple(v.shape) for k, v in rebuilt.state_dict().items()} == shapes

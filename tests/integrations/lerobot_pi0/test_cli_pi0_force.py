@@ -145,6 +145,31 @@ def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
     assert len(list((output / "videos").rglob("*.mp4"))) == 2
 
 
+def test_lerobot_eval_loads_a_wrapped_pi0_checkpoint_force_aware(assets):
+    """A user's own loop: a pi0 checkpoint, `wrap_policy`, `save_pretrained` beside the processors used."""
+    from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+
+    from force_adapter import ForceAdapterConfig, wrap_policy
+
+    checkpoint = assets["root"] / "wrapped"
+    policy = wrap_policy(SizedPI0Policy.from_pretrained(assets["pi0"]), ForceAdapterConfig(zero_init_output=False))
+    policy.save_pretrained(checkpoint)
+    for processor_file in assets["pi0"].glob("policy_*processor*"):
+        shutil.copy(processor_file, checkpoint)
+    output = assets["root"] / "eval_wrapped"
+    log = run(
+        [
+            str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
+            "--env.discover_packages_path=force_test_env", "--eval.n_episodes=1", "--eval.batch_size=1",
+            "--policy.device=cpu", f"--output_dir={output}",
+        ],  # fmt: skip
+        assets["root"],
+    )
+    assert "'job_name': 'force_test_pi0_force'" in log  # LeRobot built the type from config.json: pi0_force
+    assert "Could not load state dict" not in log
+    assert json.loads((output / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+
+
 def test_lora_training_saves_only_lora_and_adapter_weights_and_reloads(assets):
     from lerobot.configs import PreTrainedConfig
     from lerobot.policies.factory import make_policy

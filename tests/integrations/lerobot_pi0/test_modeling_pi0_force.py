@@ -11,7 +11,7 @@ from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
 from safetensors.torch import load_file, save_file
 
-from force_adapter import ForceAdapterConfig, wrap_policy
+from force_adapter import ConfigError, ForceAdapterConfig, wrap_policy
 
 
 def force_config(**overrides) -> PI0ForceConfig:
@@ -32,7 +32,7 @@ def test_the_type_is_registered_and_every_adapter_option_is_a_cli_flag():
     )
     assert config.force_adapter == ForceAdapterConfig(num_experts=8, fusion="state_concat")
     assert config.normalization_mapping["ENV"] is NormalizationMode.MIN_MAX
-    with pytest.raises(ValueError, match="num_experts must be a positive int"):
+    with pytest.raises(ConfigError, match="num_experts must be a positive int"):
         PI0ForceConfig(force_adapter=ForceAdapterConfig(num_experts=0))
 
 

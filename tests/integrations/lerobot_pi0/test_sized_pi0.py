@@ -4,7 +4,7 @@ import pytest
 import torch
 from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PI0Pytorch
-from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Pytorch
+from lerobot_policy_pi0_force.sized_pi0 import SIZE_FIELDS, SizedPI0Config, SizedPI0Pytorch, model_sizes
 
 from force_adapter import ConfigError
 
@@ -16,6 +16,15 @@ def test_default_sizes_reproduce_the_full_pi0_state_dict():
     shapes = {k: tuple(v.shape) for k, v in reference.state_dict().items()}
     assert {k: tuple(v.shape) for k, v in sized.state_dict().items()} == shapes
     assert sum(p.numel() for p in sized.parameters()) == sum(p.numel() for p in reference.parameters())
+
+
+def test_model_sizes_reads_the_sizes_of_lerobots_pi0_and_of_a_sized_one():
+    with torch.device("meta"):
+        reference = PI0Pytorch(PI0Config(device="cpu"))
+        tiny = SizedPI0Config.tiny(device="cpu", vision_depth=3, num_kv_heads=2)
+        sized = SizedPI0Pytorch(tiny)
+    assert model_sizes(reference) == {name: getattr(SizedPI0Config(device="cpu"), name) for name in SIZE_FIELDS}
+    assert model_sizes(sized) == {name: getattr(tiny, name) for name in SIZE_FIELDS}
 
 
 @pytest.mark.parametrize(
