@@ -16,12 +16,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from force_adapter import ConfigError
+
 from . import rdt
-from .sensor import ForceTorqueSensor, SensorError, StaleReading, WrenchReading
+from .sensor import ForceTorqueSensor, ForceTorqueSensorConfig, SensorError, StaleReading, WrenchReading
 
 
+@ForceTorqueSensorConfig.register_subclass("netft")
 @dataclass(frozen=True)
-class NetFTConfig:
+class NetFTConfig(ForceTorqueSensorConfig):
     host: str = "192.168.1.1"
     port: int = rdt.PORT
     counts_per_force: float = 1_000_000.0  # the device's calibration (its web page lists both)
@@ -32,9 +35,12 @@ class NetFTConfig:
     def __post_init__(self) -> None:
         for name in ("counts_per_force", "counts_per_torque", "timeout_s", "connect_timeout_s"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"NetFTConfig.{name} must be > 0, got {getattr(self, name)}")
+                raise ConfigError(f"NetFTConfig.{name} must be > 0, got {getattr(self, name)}")
         if not 0 < self.port < 65536:
-            raise ValueError(f"NetFTConfig.port must be in 1..65535, got {self.port}")
+            raise ConfigError(f"NetFTConfig.port must be in 1..65535, got {self.port}")
+
+    def make_sensor(self) -> NetFTSensor:
+        return NetFTSensor(self)
 
 
 class NetFTSensor(ForceTorqueSensor):

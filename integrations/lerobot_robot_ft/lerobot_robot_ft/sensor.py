@@ -5,7 +5,11 @@ from __future__ import annotations
 import abc
 from dataclasses import dataclass
 
+import draccus
 import numpy as np
+
+
+AXES = ("fx", "fy", "fz", "tx", "ty", "tz")  # forces in N, then torques in N m, in the sensor's frame
 
 
 class SensorError(RuntimeError):
@@ -43,3 +47,11 @@ class ForceTorqueSensor(abc.ABC):
 
     @abc.abstractmethod
     def disconnect(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class ForceTorqueSensorConfig(draccus.ChoiceRegistry, abc.ABC):
+    """A sensor's settings, chosen on the command line with ``--robot.sensor.type=<name>``."""
+
+    @abc.abstractmethod
+    def make_sensor(self) -> ForceTorqueSensor: ...

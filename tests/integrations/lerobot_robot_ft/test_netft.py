@@ -8,6 +8,8 @@ import pytest
 from lerobot_robot_ft import NetFTConfig, NetFTEmulator, NetFTSensor, SensorError, StaleReading
 from lerobot_robot_ft import rdt
 
+from force_adapter import ConfigError
+
 WRENCH = (1.5, -2.25, -10.0, 0.125, -0.5, 0.03)
 
 
@@ -41,7 +43,8 @@ def test_counts_are_scaled_by_the_calibration_and_the_stream_is_started_and_stop
         np.testing.assert_allclose(reading.wrench, WRENCH, atol=1e-6)
         assert reading.age_s < 0.05 and reading.sequence >= 1
         sensor.disconnect()
-        assert device.requests[0] == (rdt.START_STREAMING, 0) and device.requests[-1] == (rdt.STOP, 0)
+        wait_for(lambda: device.requests[-1] == (rdt.STOP, 0))  # the emulator handles requests between records
+        assert device.requests[0] == (rdt.START_STREAMING, 0)
 
 
 def test_tare_subtracts_the_mean_of_fresh_readings():
@@ -103,5 +106,5 @@ def test_a_late_device_connects_and_a_missing_one_fails_in_time():
 
 @pytest.mark.parametrize(("field", "value"), [("timeout_s", 0), ("counts_per_force", -1), ("port", 70000)])
 def test_bad_settings_are_refused(field, value):
-    with pytest.raises(ValueError, match=f"NetFTConfig.{field} must be"):
+    with pytest.raises(ConfigError, match=f"NetFTConfig.{field} must be"):
         NetFTConfig(**{field: value})

@@ -1,0 +1,66 @@
+"""`WithFTSensorConfig` (``--robot.type=with_ft_sensor``): any LeRobot robot plus a wrist F/T sensor.
+
+    lerobot-record --robot.type=with_ft_sensor \
+        --robot.robot.type=so101_follower --robot.robot.port=/dev/ttyACM0 \
+        --robot.sensor.type=netft --robot.sensor.host=192.168.1.1 ...
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.robots import RobotConfig
+
+from force_adapter import ConfigError
+
+from .sensor import ForceTorqueSensorConfig
+
+
+class WrappedRobotConfig:
+    """The type of the wrapped robot: a draccus choice over LeRobot's registered robots but this wrapper.
+
+    A field typed `RobotConfig` itself would make draccus expand ``with_ft_sensor`` inside
+    ``with_ft_sensor`` without end while it builds the command-line flags.
+    """
+
+    @classmethod
+    def get_known_choices(cls) -> dict[str, type[RobotConfig]]:
+        choices = RobotConfig.get_known_choices().items()
+        return {name: config for name, config in choices if not issubclass(config, WithFTSensorConfig)}
+
+    @classmethod
+    def get_choice_class(cls, name: str) -> type[RobotConfig]:
+        return cls.get_known_choices()[name]
+
+    @classmethod
+    def get_choice_name(cls, subcls: type) -> str:
+        return RobotConfig.get_choice_name(subcls)
+
+    @classmethod
+    def default_choice_name(cls) -> None:
+        return None
+
+
+@RobotConfig.register_subclass("with_ft_sensor")
+@dataclass(kw_only=True)
+class WithFTSensorConfig(RobotConfig):
+    """The wrapped robot (``--robot.robot.*``), its sensor (``--robot.sensor.*``) and how readings are checked."""
+
+    robot: WrappedRobotConfig  # an instance of the chosen RobotConfig subclass
+    sensor: ForceTorqueSensorConfig
+    # Tare at connect, with nothing touching the tool: the mean of this many readings becomes the bias.
+    tare_on_connect: bool = True
+    tare_samples: int = 100
+    # A reading older than this is refused (about one control period: 1 / fps).
+    max_age_s: float = 0.05
+    # Observation names: "<prefix>.fx" ... "<prefix>.tz" (N and N m, in the sensor's frame).
+    prefix: str = "force"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if isinstance(self.tare_samples, bool) or not isinstance(self.tare_samples, int) or self.tare_samples < 1:
+            raise ConfigError(f"tare_samples must be a positive int, got {self.tare_samples!r}")
+        if not self.max_age_s > 0:
+            raise ConfigError(f"max_age_s must be > 0, got {self.max_age_s}")
+        if not self.prefix or "." in self.prefix:
+            raise ConfigError(f"prefix must be a non-empty name without '.', got {self.prefix!r}")

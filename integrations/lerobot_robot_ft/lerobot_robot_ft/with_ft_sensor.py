@@ -1,0 +1,101 @@
+"""`WithFTSensor`: a LeRobot robot whose observation also carries a wrist sensor's wrench.
+
+The wrapped robot keeps its actions, cameras and calibration; the observation gains six floats
+``<prefix>.fx`` ... ``<prefix>.tz`` (N and N m, tared, in the sensor's own frame) after the
+robot's own. ``lerobot-record`` puts every float of an observation into ``observation.state``,
+so the wrench lands at its last six columns: ``force-adapter-split-force --force-slice N:N+6``
+(N = the robot's own state size) moves it into ``observation.force`` for ``pi0_force``.
+A reading older than ``max_age_s``, or one the sensor reports as failed, refuses the frame with
+an error: a wrong wrench is never recorded or given to a policy.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+from lerobot.robots import Robot, make_robot_from_config
+
+from .config_with_ft_sensor import WithFTSensorConfig
+from .sensor import AXES, StaleReading
+
+
+class WithFTSensor(Robot):
+    config_class = WithFTSensorConfig
+    name = "with_ft_sensor"
+
+    def __init__(self, config: WithFTSensorConfig) -> None:
+        super().__init__(config)
+        self.config = config
+        self.robot = make_robot_from_config(config.robot)
+        self.sensor = config.sensor.make_sensor()
+        self._sensor_connected = False
+
+    @cached_property
+    def wrench_names(self) -> tuple[str, ...]:
+        return tuple(f"{self.config.prefix}.{axis}" for axis in AXES)
+
+    @property
+    def observation_features(self) -> dict:
+        own = self.robot.observation_features
+        clash = sorted(set(own) & set(self.wrench_names))
+        if clash:
+            raise ValueError(f"the robot already observes {clash}; choose another --robot.prefix")
+        return {**own, **dict.fromkeys(self.wrench_names, float)}
+
+    @property
+    def action_features(self) -> dict:
+        return self.robot.action_features
+
+    @property
+    def is_connected(self) -> bool:
+        return self.robot.is_connected and self._sensor_connected
+
+    @property
+    def is_calibrated(self) -> bool:
+        return self.robot.is_calibrated
+
+    def connect(self, calibrate: bool = True) -> None:
+        """Connect the robot, then the sensor, then tare it (if ``tare_on_connect``)."""
+        self.robot.connect(calibrate)
+        try:
+            self.sensor.connect()
+            self._sensor_connected = True
+            if self.config.tare_on_connect:
+                self.tare()
+        except BaseException:
+            self.disconnect()
+            raise
+
+    def tare(self) -> np.ndarray:
+        """Make the current wrench the zero (nothing may touch the tool); returns the bias [6]."""
+        return self.sensor.tare(self.config.tare_samples)
+
+    def calibrate(self) -> None:
+        self.robot.calibrate()
+
+    def configure(self) -> None:
+        self.robot.configure()
+
+    def get_observation(self) -> dict:
+        observation = self.robot.get_observation()
+        reading = self.sensor.read()  # raises on a device fault or a stalled stream
+        if reading.age_s > self.config.max_age_s:
+            raise StaleReading(
+                f"the newest F/T reading is {1000 * reading.age_s:.1f} ms old, over --robot.max_age_s "
+                f"({1000 * self.config.max_age_s:.1f} ms): the frame is refused"
+            )
+        return {**observation, **dict(zip(self.wrench_names, map(float, reading.wrench), strict=True))}
+
+    def send_action(self, action: dict) -> dict:
+        return self.robot.send_action(action)
+
+    def disconnect(self) -> None:
+        """Disconnect both, the sensor even if the robot fails to."""
+        try:
+            if self.robot.is_connected:
+                self.robot.disconnect()
+        finally:
+            if self._sensor_connected:
+                self.sensor.disconnect()
+                self._sensor_connected = False

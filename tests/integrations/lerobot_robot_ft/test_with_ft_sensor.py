@@ -1,0 +1,150 @@
+"""`WithFTSensor`: any LeRobot robot plus a Net F/T (its loopback emulator), built from command-line flags."""
+
+import re
+import time
+from dataclasses import dataclass
+
+import draccus
+import fake_arm  # noqa: F401  (registers fake_arm)
+import numpy as np
+import pytest
+from lerobot.robots import RobotConfig, make_robot_from_config
+from lerobot_robot_ft import NetFTEmulator, SensorError, StaleReading, WithFTSensor, WithFTSensorConfig
+
+WRENCH = np.array([1.5, -2.25, -10.0, 0.125, -0.5, 0.03])
+CONTACT = np.array([0.0, 0.0, -4.0, 0.0, 0.2, 0.0])
+NAMES = ["force.fx", "force.fy", "force.fz", "force.tx", "force.ty", "force.tz"]
+
+
+@dataclass
+class Flags:
+    robot: RobotConfig
+
+
+def robot_from_flags(device: NetFTEmulator, tmp_path, *flags: str) -> WithFTSensor:
+    """As ``lerobot-record --robot.type=with_ft_sensor ...`` builds it."""
+    args = [
+        "--robot.type=with_ft_sensor", f"--robot.calibration_dir={tmp_path}", "--robot.robot.type=fake_arm",
+        f"--robot.robot.calibration_dir={tmp_path}", "--robot.sensor.type=netft",
+        f"--robot.sensor.host={device.host}", f"--robot.sensor.port={device.port}", "--robot.tare_samples=20", *flags,
+    ]  # fmt: skip
+    robot = make_robot_from_config(draccus.parse(Flags, args=args).robot)
+    assert isinstance(robot, WithFTSensor)
+    return robot
+
+
+def wait_for(predicate, timeout: float = 2.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.005)
+
+
+def wrench_of(observation: dict) -> np.ndarray:
+    return np.array([observation[name] for name in NAMES])
+
+
+def test_the_wrench_is_added_after_the_robots_own_features_tared_at_connect(tmp_path):
+    with NetFTEmulator(wrench=lambda t: WRENCH) as device:
+        robot = robot_from_flags(device, tmp_path)
+        assert list(robot.observation_features) == ["shoulder.pos", "elbow.pos", *NAMES]
+        assert robot.action_features == robot.robot.action_features
+        robot.connect()
+        try:
+            observation = robot.get_observation()
+            assert observation["shoulder.pos"] == 0.5 and observation["elbow.pos"] == 1.0
+            np.testing.assert_allclose(wrench_of(observation), 0.0, atol=1e-6)  # tared: nothing touches the tool
+            device.wrench = lambda t: WRENCH + CONTACT
+            wait_for(lambda: abs(robot.get_observation()["force.fz"] - CONTACT[2]) < 1e-6)
+            np.testing.assert_allclose(wrench_of(robot.get_observation()), CONTACT, atol=1e-6)
+            np.testing.assert_allclose(robot.tare(), WRENCH + CONTACT, atol=1e-6)  # tare on request
+            np.testing.assert_allclose(wrench_of(robot.get_observation()), 0.0, atol=1e-6)
+            assert robot.send_action({"shoulder.pos": 1.0, "elbow.pos": 2.0}) == {"shoulder.pos": 1.0, "elbow.pos": 2.0}
+            assert robot.robot.sent == [{"shoulder.pos": 1.0, "elbow.pos": 2.0}]
+        finally:
+            robot.disconnect()
+        assert not robot.is_connected and not robot.robot.is_connected
+
+
+def test_without_tare_the_raw_wrench_is_observed(tmp_path):
+    with NetFTEmulator(wrench=lambda t: WRENCH) as device:
+        robot = robot_from_flags(device, tmp_path, "--robot.tare_on_connect=false", "--robot.prefix=wrist")
+        robot.connect()
+        try:
+            observation = robot.get_observation()
+            np.testing.assert_allclose([observation[f"wrist.{a}"] for a in "fx fy fz tx ty tz".split()], WRENCH, atol=1e-6)
+        finally:
+            robot.disconnect()
+
+
+def test_a_reading_older_than_max_age_refuses_the_frame(tmp_path):
+    # The sensor itself would accept a 1 s old reading; the robot's limit is one control period.
+    with NetFTEmulator(wrench=lambda t: WRENCH, stall_after=200) as device:
+        robot = robot_from_flags(
+            device, tmp_path, "--robot.max_age_s=0.05", "--robot.sensor.timeout_s=1.0", "--robot.tare_on_connect=false"
+        )
+        robot.connect()
+        try:
+            wait_for(lambda: device.sent >= 200)
+            time.sleep(0.1)
+            with pytest.raises(StaleReading, match=r"ms old, over --robot.max_age_s \(50.0 ms\): the frame is refused"):
+                robot.get_observation()
+        finally:
+            robot.disconnect()
+
+
+def test_a_device_fault_refuses_the_frame(tmp_path):
+    with NetFTEmulator(wrench=lambda t: WRENCH) as device:
+        robot = robot_from_flags(device, tmp_path, "--robot.tare_on_connect=false")
+        robot.connect()
+        try:
+            device.status = 0x80000000
+            wait_for(lambda: _fails(robot))
+            with pytest.raises(SensorError, match="reports status 0x80000000"):
+                robot.get_observation()
+        finally:
+            robot.disconnect()
+
+
+def _fails(robot: WithFTSensor) -> bool:
+    try:
+        robot.get_observation()
+    except SensorError:
+        return True
+    return False
+
+
+def test_a_missing_sensor_fails_connect_and_leaves_nothing_connected(tmp_path):
+    with NetFTEmulator(wrench=lambda t: WRENCH) as device:
+        robot = robot_from_flags(device, tmp_path, "--robot.sensor.connect_timeout_s=0.2")
+    with pytest.raises(SensorError, match="no data from the Net F/T"):  # the device is gone
+        robot.connect()
+    assert not robot.robot.is_connected and not robot.is_connected
+
+
+def test_a_robot_that_already_observes_the_names_is_refused(tmp_path):
+    with NetFTEmulator() as device:
+        robot = robot_from_flags(device, tmp_path, "--robot.robot.observe=[shoulder.pos,force.fx]")
+        with pytest.raises(ValueError, match=r"already observes \['force.fx'\]; choose another --robot.prefix"):
+            robot.observation_features
+
+
+@pytest.mark.parametrize(
+    ("flag", "message"),
+    [
+        ("--robot.tare_samples=0", "tare_samples must be a positive int, got 0"),
+        ("--robot.max_age_s=0", "max_age_s must be > 0, got 0"),
+        ("--robot.prefix=a.b", "prefix must be a non-empty name without '.'"),
+        ("--robot.sensor.timeout_s=-1", "NetFTConfig.timeout_s must be > 0, got -1"),
+    ],
+)
+def test_invalid_flags_are_refused_with_their_reason(tmp_path, flag, message):
+    """draccus passes a `ConfigError`'s message through (a ValueError's it would hide)."""
+    with NetFTEmulator() as device, pytest.raises(draccus.utils.DecodingError, match=re.escape(message)) as error:
+        robot_from_flags(device, tmp_path, flag)
+    assert "ConfigError" in str(error.value) and "Couldn't instantiate" not in str(error.value)
+
+
+def test_the_config_needs_a_robot_and_a_sensor():
+    with pytest.raises(TypeError, match="robot"):
+        WithFTSensorConfig()
