@@ -148,3 +148,13 @@ def test_invalid_flags_are_refused_with_their_reason(tmp_path, flag, message):
 def test_the_config_needs_a_robot_and_a_sensor():
     with pytest.raises(TypeError, match="robot"):
         WithFTSensorConfig()
+
+
+def test_lerobot_record_features_put_the_wrench_at_the_last_six_state_columns(tmp_path):
+    """What ``force-adapter-split-force --force-slice N:N+6`` expects (N = the robot's own state size)."""
+    from lerobot.utils.feature_utils import hw_to_dataset_features
+
+    with NetFTEmulator() as device:
+        robot = robot_from_flags(device, tmp_path)
+    state = hw_to_dataset_features(robot.observation_features, "observation")["observation.state"]
+    assert state["shape"] == (8,) and state["names"][2:] == NAMES
