@@ -128,7 +128,7 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     stage = f"train/{task}/{fusion}"
     folder, checkpoint = layout.train_dir(task, fusion), layout.checkpoint(task, fusion)
     partial = layout.stage_record(stage).with_suffix(".partial.json")
-    spent = json.loads(partial.read_text())["wall_s"] if partial.is_file() else 0.0
+    spent = _time_spent(partial, layout.log(stage))
     if trained_steps(checkpoint) == plan.train.steps:  # finished, but cut off before its marker was written
         argv = None
     elif checkpoint.is_dir():
@@ -138,17 +138,29 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
             shutil.rmtree(folder)
         argv = commands.train_argv(plan, layout, task, fusion, device)
     start = time.perf_counter()
+    partial.parent.mkdir(parents=True, exist_ok=True)
+    partial.write_text(json.dumps({"wall_s": spent, "running_since": time.time()}))
     try:
         if argv is not None:
             runner.run(argv, layout.log(stage))
     finally:
-        partial.parent.mkdir(parents=True, exist_ok=True)
         partial.write_text(json.dumps({"wall_s": spent + time.perf_counter() - start}))
     step = trained_steps(checkpoint)
     if step != plan.train.steps:
         raise StageFailed(f"{stage} ended at step {step}, not {plan.train.steps}; see {layout.log(stage)}")
     _mark(layout, stage, wall_s=spent + time.perf_counter() - start, steps=step, parameters=_parameters(checkpoint))
     partial.unlink()
+
+
+def _time_spent(partial: Path, log: Path) -> float:
+    """Wall time of a training's earlier segments. A segment killed outright (its session ended)
+    never wrote its time: it counts from its start until its log was last written."""
+    if not partial.is_file():
+        return 0.0
+    record = json.loads(partial.read_text())
+    if "running_since" not in record or not log.is_file():
+        return record["wall_s"]
+    return record["wall_s"] + max(0.0, log.stat().st_mtime - record["running_since"])
 
 
 def trained_steps(checkpoint: Path) -> int | None:

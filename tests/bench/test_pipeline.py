@@ -1,6 +1,7 @@
 """What a run does: only the stages unfinished cells need, in dependency order, refusing another plan's folder."""
 
 import json
+import os
 import threading
 import time
 
@@ -144,3 +145,22 @@ def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_fin
     runner = FakeRunner(layout, reach=None)
     pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
     assert runner.argvs == [] and marker.is_file()
+
+
+def test_a_training_segment_killed_outright_still_counts_until_its_log_was_last_written(tmp_path, monkeypatch):
+    from force_adapter_bench import pipeline
+
+    monkeypatch.setattr(pipeline, "_parameters", lambda checkpoint: 7)
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 4\n')
+    layout = Layout(tmp_path / "o", tmp_path / "r")
+    stage = "train/press_pump/none"
+    partial = layout.stage_record(stage).with_suffix(".partial.json")
+    partial.parent.mkdir(parents=True)
+    started = time.time() - 1000
+    partial.write_text(json.dumps({"wall_s": 50.0, "running_since": started}))  # what a SIGKILL leaves
+    layout.log(stage).parent.mkdir(parents=True, exist_ok=True)
+    layout.log(stage).write_text("step:2\n")
+    os.utime(layout.log(stage), (started + 600, started + 600))  # its last line, 600 s after the start
+    pipeline._train(plan, layout, FakeRunner(layout, reach=4), "cpu", "press_pump", "none")
+    wall = json.loads(layout.stage_record(stage).read_text())["wall_s"]
+    assert 650 <= wall < 660 and not partial.exists()
