@@ -15,9 +15,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from force_adapter.config import FUSIONS
 from lerobot_env_forcesim.sensor import SensorModel
 from lerobot_env_forcesim.tasks import TASKS
+
+from force_adapter.config import FUSIONS
 
 READS_FORCE = tuple(f for f in FUSIONS if f != "none")
 NOMINAL, FORCE_ZERO, FORCE_REPLAY, NOISY_SENSOR = "nominal", "force_zero", "force_replay", "noisy_sensor"

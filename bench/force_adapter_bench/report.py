@@ -150,7 +150,7 @@ def _generalization(plan: Plan, cells: dict) -> list[str]:
 def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> list[str]:
     params = {f: c["parameters"] for (_, f, _), c in cells.items()}
     lines = ["## Set-up", ""]
-    lines.append(f"- Parameters: " + ", ".join(f"{f} {params[f]:,}" for f in plan.fusions if f in params))
+    lines.append("- Parameters: " + ", ".join(f"{f} {params[f]:,}" for f in plan.fusions if f in params))
     lines.append(
         f"- Model and data: `{plan.policy_type}`, {plan.image_size} px cameras, {plan.record.episodes} expert "
         f"episodes a task (seeds from {plan.record.seed}), {plan.train.steps} steps at batch {plan.train.batch_size}; "

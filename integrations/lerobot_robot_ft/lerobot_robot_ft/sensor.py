@@ -8,7 +8,6 @@ from dataclasses import dataclass
 import draccus
 import numpy as np
 
-
 AXES = ("fx", "fy", "fz", "tx", "ty", "tz")  # forces in N, then torques in N m, in the sensor's frame
 
 

@@ -5,8 +5,7 @@ import time
 
 import numpy as np
 import pytest
-from lerobot_robot_ft import NetFTConfig, NetFTEmulator, NetFTSensor, SensorError, StaleReading
-from lerobot_robot_ft import rdt
+from lerobot_robot_ft import NetFTConfig, NetFTEmulator, NetFTSensor, SensorError, StaleReading, rdt
 
 from force_adapter import ConfigError
 

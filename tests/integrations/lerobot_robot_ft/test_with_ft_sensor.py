@@ -72,7 +72,7 @@ def test_without_tare_the_raw_wrench_is_observed(tmp_path):
         robot.connect()
         try:
             observation = robot.get_observation()
-            np.testing.assert_allclose([observation[f"wrist.{a}"] for a in "fx fy fz tx ty tz".split()], WRENCH, atol=1e-6)
+            np.testing.assert_allclose([observation[f"wrist.{a}"] for a in ["fx", "fy", "fz", "tx", "ty", "tz"]], WRENCH, atol=1e-6)
         finally:
             robot.disconnect()
 
@@ -126,7 +126,7 @@ def test_a_robot_that_already_observes_the_names_is_refused(tmp_path):
     with NetFTEmulator() as device:
         robot = robot_from_flags(device, tmp_path, "--robot.robot.observe=[shoulder.pos,force.fx]")
         with pytest.raises(ValueError, match=r"already observes \['force.fx'\]; choose another --robot.prefix"):
-            robot.observation_features
+            _ = robot.observation_features
 
 
 @pytest.mark.parametrize(
