@@ -48,6 +48,11 @@ class WithFTSensor(Robot):
         return self.robot.action_features
 
     @property
+    def cameras(self) -> dict:
+        """The wrapped robot's cameras (``lerobot-record`` sizes its image writers by them)."""
+        return getattr(self.robot, "cameras", {})
+
+    @property
     def is_connected(self) -> bool:
         return self.robot.is_connected and self._sensor_connected
 

@@ -49,6 +49,7 @@ def test_the_wrench_is_added_after_the_robots_own_features_tared_at_connect(tmp_
         robot = robot_from_flags(device, tmp_path)
         assert list(robot.observation_features) == ["shoulder.pos", "elbow.pos", *NAMES]
         assert robot.action_features == robot.robot.action_features
+        assert robot.cameras == {}  # the wrapped robot's, which lerobot-record reads
         robot.connect()
         try:
             observation = robot.get_observation()
@@ -158,3 +159,32 @@ def test_lerobot_record_features_put_the_wrench_at_the_last_six_state_columns(tm
         robot = robot_from_flags(device, tmp_path)
     state = hw_to_dataset_features(robot.observation_features, "observation")["observation.state"]
     assert state["shape"] == (8,) and state["names"][2:] == NAMES
+
+
+def test_lerobot_record_records_the_wrench_and_split_force_moves_it_to_observation_force(tmp_path, monkeypatch):
+    """``lerobot-record`` (in process) with a fake arm and the emulated sensor, then the converter."""
+    from lerobot.configs.dataset import DatasetRecordConfig
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.scripts.lerobot_record import RecordConfig, record
+    from lerobot_policy_pi0_force.split_force import split_force
+
+    monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
+    monkeypatch.setattr(fake_arm.FakeLeader, "actions_given", 0)
+    touching = lambda t: WRENCH + (CONTACT if fake_arm.FakeLeader.actions_given >= 5 else 0)  # noqa: E731
+    with NetFTEmulator(wrench=touching) as device:
+        robot = robot_from_flags(device, tmp_path).config
+        dataset = DatasetRecordConfig(
+            repo_id="local/ft", single_task="press", root=tmp_path / "recorded", fps=10, episode_time_s=1.5,
+            reset_time_s=0, num_episodes=1, video=False, push_to_hub=False,
+        )  # fmt: skip
+        teleop = fake_arm.FakeLeaderConfig(calibration_dir=tmp_path)
+        record(RecordConfig(robot=robot, dataset=dataset, teleop=teleop, play_sounds=False))
+    recorded = LeRobotDataset("local/ft", root=tmp_path / "recorded")
+    assert recorded.meta.features["observation.state"]["names"] == ["shoulder.pos", "elbow.pos", *NAMES]
+    states = np.stack([recorded[i]["observation.state"].numpy() for i in range(len(recorded))])
+    assert len(recorded) >= 10 and np.allclose(states[:, :2], [0.5, 1.0])
+    np.testing.assert_allclose(states[-1, 2:], CONTACT, atol=1e-5)  # tared at connect, then the contact
+
+    converted = split_force(tmp_path / "recorded", tmp_path / "converted", force_slice=slice(2, 8))
+    assert converted.meta.features["observation.state"]["shape"] == (2,)
+    np.testing.assert_allclose(converted[len(converted) - 1]["observation.force"].numpy(), CONTACT, atol=1e-5)
