@@ -13,8 +13,8 @@ import json
 import time
 
 import numpy as np
+from force_adapter_bench.machine import describe
 from lerobot_robot_ft import NetFTConfig, NetFTEmulator, NetFTSensor
-from machine import describe
 
 
 def main() -> None:

@@ -17,11 +17,11 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from force_adapter_bench.machine import describe
 from lerobot_env_forcesim import backend
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.experts import make_expert, run_episode
 from lerobot_env_forcesim.tasks import TASKS
-from machine import describe
 
 
 def evaluate(task: str, variant: str, episodes: int, image_size: int) -> dict:

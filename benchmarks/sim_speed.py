@@ -17,12 +17,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from force_adapter_bench.machine import describe
 from lerobot_env_forcesim import backend
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.experts import make_expert
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.tasks import TASKS
-from machine import describe
 
 
 def steps_per_second(task: str, image_size: int, steps: int) -> float:

@@ -15,11 +15,11 @@ import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 
+from force_adapter_bench.machine import describe
 from lerobot_env_forcesim import backend
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.stress import stress_episode
 from lerobot_env_forcesim.tasks import TASKS
-from machine import describe
 
 
 def run_seeds(task: str, seeds: list[int]) -> list[dict]:

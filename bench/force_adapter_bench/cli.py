@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         stages = build_stages(plan, layout, runner, getattr(args, "device", "cpu"))
         if args.command == "stages":
             for stage in stages:
-                print(f"{stage.name:50s} {'done' if stage.work.__name__ == '_nothing' else 'to run'}")
+                print(f"{stage.name:50s} {'to run' if stage.has_work else 'done'}")
             return 0
         if args.command == "run":
             run_stages(stages, args.jobs, runner)

@@ -1,4 +1,4 @@
-"""What the benchmarks ran on, for their JSON reports."""
+"""What a benchmark ran on, for its JSON report: the bench's results and the scripts in ``benchmarks/``."""
 
 from __future__ import annotations
 

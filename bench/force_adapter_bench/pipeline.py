@@ -63,25 +63,24 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
     recorded = set(plan.tasks) if untrained else replays  # the tokenizer covers every task of the plan
     records = [f"record/{task}" for task in plan.tasks]
     stages = [
-        Stage(name, _nothing if task not in recorded or _finished(layout, name) else (
+        Stage(name, None if task not in recorded or _finished(layout, name) else (
             lambda t=task: _record(plan, layout, runner, t)))
         for name, task in zip(records, plan.tasks)
     ]  # fmt: skip
     tokenize = untrained and not _finished(layout, "tokenizer")
-    stages.append(Stage("tokenizer", (lambda: _tokenizer(plan, layout, runner)) if tokenize else _nothing, tuple(records)))
+    tokenizer = (lambda: _tokenizer(plan, layout, runner)) if tokenize else None
+    stages.append(Stage("tokenizer", tokenizer, tuple(records)))
     # Task by task: its trainings, then its nominal evaluations, then the others, which the scheduler
     # prefers (in list order) to the next task's trainings: a task's comparison lands early.
     for task in plan.tasks:
         for fusion in (f for f in plan.fusions if (task, f) in trains):
-            work = (lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)) if (task, fusion) in untrained else _nothing
+            work = None
+            if (task, fusion) in untrained:
+                work = lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)
             stages.append(Stage(f"train/{task}/{fusion}", work, needs=(f"record/{task}", "tokenizer")))
         mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
         stages += sorted(mine, key=lambda stage: not stage.name.endswith(f"/{NOMINAL}"))  # stable: plan order
     return stages
-
-
-def _nothing() -> None:
-    """The work of a stage that is finished, or that no unfinished cell needs."""
 
 
 def _finished(layout: Layout, stage: str) -> bool:

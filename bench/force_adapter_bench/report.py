@@ -9,11 +9,10 @@ and task measures of every nominal cell, and generalization to the variants and 
 from __future__ import annotations
 
 import json
-import os
-import platform
 from pathlib import Path
 from typing import Any
 
+from .machine import describe
 from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, READS_FORCE, Plan
 from .stats import intervals_overlap, wilson_interval
 
@@ -162,20 +161,12 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
         kinds[name.split("/")[0]] = kinds.get(name.split("/")[0], 0.0) + wall
     lines.append("- Wall time of the stages (summed over stages run in parallel): "
                  + ", ".join(f"{k} {v / 60:.1f} min" for k, v in kinds.items()))  # fmt: skip
-    lines.append(f"- Machine: {machine['cpu']}, {machine['cores']} cores, one thread a process; {machine['python']}")
+    lines.append(f"- Machine: {machine['cpu']}, {machine['cores']} cores, one thread a process; Python {machine['python']}")
     videos = [(key, c["video"]) for key, c in sorted(cells.items()) if c.get("video")]
     if videos:
         lines += ["", "Rollout videos (the first episode of each cell): " + ", ".join(
             f"[{t}/{f}/{c}]({v})" for (t, f, c), v in videos)]  # fmt: skip
     return [*lines, ""]
-
-
-def machine() -> dict[str, Any]:
-    cpu = platform.processor() or platform.machine()
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.exists():
-        cpu = next((ln.split(":", 1)[1].strip() for ln in cpuinfo.read_text().splitlines() if ln.startswith("model name")), cpu)
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": f"Python {platform.python_version()}"}
 
 
 def plot(plan: Plan, cells: dict, folder: Path) -> list[Path]:
@@ -239,7 +230,7 @@ def write_report(plan: Plan, results: Path, stages: Path) -> Path:
     """Write report.md, results.json and the plots into ``results``; returns the report's path."""
     cells = load_cells(results)
     walls = stage_walls(stages, cells)
-    info = machine()
+    info = describe(threads=1)
     results.mkdir(parents=True, exist_ok=True)
     plot(plan, cells, results)
     (results / "results.json").write_text(json.dumps({

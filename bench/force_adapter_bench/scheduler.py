@@ -24,8 +24,12 @@ from tqdm import tqdm
 @dataclass
 class Stage:
     name: str
-    work: Callable[[], None]
+    work: Callable[[], None] | None  # None: finished, or no unfinished cell needs it
     needs: tuple[str, ...] = ()
+
+    @property
+    def has_work(self) -> bool:
+        return self.work is not None
 
     @property
     def kind(self) -> str:
@@ -98,7 +102,8 @@ def run_stages(stages: list[Stage], jobs: int, runner: ProcessRunner, progress: 
 
     def timed(stage: Stage) -> float:
         start = time.perf_counter()
-        stage.work()
+        if stage.work is not None:
+            stage.work()
         return time.perf_counter() - start
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:

@@ -15,7 +15,7 @@ PLAN = parse_plan('name = "t"\ntasks = ["press_pump", "wipe_board"]\nfusions = [
 
 
 def to_run(stages):
-    return [s.name for s in stages if s.work.__name__ != "_nothing"]
+    return [s.name for s in stages if s.has_work]
 
 
 def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
