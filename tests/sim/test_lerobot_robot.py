@@ -1,0 +1,102 @@
+"""The simulator as a LeRobot robot: `lerobot-record` with ``with_ft_sensor`` over ``forcesim`` and the
+``forcesim_expert`` teleoperator records what `forcesim-record` records, as on hardware."""
+
+import numpy as np
+import pytest
+from lerobot_env_forcesim.env import ForceSimEnv
+from lerobot_env_forcesim.expert_teleop import ForceSimExpertConfig
+from lerobot_env_forcesim.experts import make_expert, run_episode
+from lerobot_env_forcesim.ft_sensor import ForceSimSensorConfig
+from lerobot_env_forcesim.record import dataset_features
+from lerobot_env_forcesim.robot import ForceSimRobot, ForceSimRobotConfig, live_robot
+from lerobot_robot_ft import SensorError, WithFTSensorConfig
+
+from force_adapter import ConfigError
+
+TASK, SIZE, FPS, EPISODE_S = "press_pump", 32, 20, 2.0
+
+
+def expert_episode(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What forcesim-record records of seed ``seed``: states, forces, actions."""
+    env = ForceSimEnv(TASK, image_size=SIZE)
+    steps = []
+    run_episode(env, make_expert(TASK), seed, on_step=lambda obs, action: steps.append((obs, action)))
+    env.close()
+    return tuple(np.stack([step[0][key] for step in steps]) for key in ("agent_pos", "force")) + (
+        np.stack([step[1] for step in steps]),
+    )
+
+
+def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, monkeypatch):
+    from lerobot.configs.dataset import DatasetRecordConfig
+    from lerobot.scripts.lerobot_record import RecordConfig, record
+    from lerobot_policy_pi0_force.split_force import split_force
+
+    monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
+    arm = ForceSimRobotConfig(
+        task=TASK, image_size=SIZE, fps=FPS, episode_time_s=EPISODE_S, calibration_dir=tmp_path,
+        metrics_path=str(tmp_path / "metrics.jsonl"),
+    )  # fmt: skip
+    robot = WithFTSensorConfig(robot=arm, sensor=ForceSimSensorConfig(), calibration_dir=tmp_path, max_age_s=0.1)
+    dataset = DatasetRecordConfig(
+        repo_id="local/sim", single_task="press the pump", root=tmp_path / "recorded", fps=FPS,
+        episode_time_s=EPISODE_S, reset_time_s=0, num_episodes=2, video=False, push_to_hub=False,
+    )  # fmt: skip
+    teleop = ForceSimExpertConfig(calibration_dir=tmp_path)
+    record(RecordConfig(robot=robot, dataset=dataset, teleop=teleop, play_sounds=False))
+
+    converted = split_force(tmp_path / "recorded", tmp_path / "converted", force_slice=slice(7, 13))
+    expected = dataset_features(SIZE, use_videos=False)
+    for key, feature in expected.items():
+        assert converted.meta.features[key]["shape"] == feature["shape"], key
+        assert converted.meta.features[key].get("names") == feature["names"], key
+    assert converted.meta.total_episodes == 2
+    frames = converted.hf_dataset.with_format("numpy")
+    index = np.asarray(frames["episode_index"])
+    states, forces = np.stack(frames["observation.state"]), np.stack(frames["observation.force"])
+    actions = np.stack(frames["action"])
+    bias = expert_episode(0)[1][0]  # the wrapper tared the first reading at connect
+    for episode in (0, 1):
+        state, force, action = expert_episode(episode)  # each episode is the next seed
+        mine = index == episode
+        n = min(mine.sum(), len(state))
+        assert n >= 10
+        np.testing.assert_allclose(states[mine][:n], state[:n], atol=1e-6)
+        np.testing.assert_allclose(actions[mine][:n], action[:n], atol=1e-6)
+        np.testing.assert_allclose(forces[mine][:n] + bias, force[:n], atol=1e-5)
+    assert np.allclose(forces[index == 0][0], 0.0)
+
+
+def test_the_expert_and_the_sensor_need_a_connected_robot(tmp_path):
+    with pytest.raises(RuntimeError, match="no forcesim robot is connected"):
+        live_robot()
+    sensor = ForceSimSensorConfig().make_sensor()
+    with pytest.raises(SensorError, match="has no robot to read"):
+        sensor.connect()
+    first = ForceSimRobot(ForceSimRobotConfig(task=TASK, image_size=SIZE, id="a", calibration_dir=tmp_path))
+    second = ForceSimRobot(ForceSimRobotConfig(task=TASK, image_size=SIZE, id="b", calibration_dir=tmp_path))
+    first.connect()
+    second.connect()
+    try:
+        with pytest.raises(RuntimeError, match=r"2 forcesim robots are connected \(\['a', 'b'\]\); name one"):
+            live_robot()
+        assert live_robot("b") is second
+        with pytest.raises(KeyError, match="missing"):
+            first.send_action({"dx": 0.0})
+    finally:
+        first.disconnect()
+        second.disconnect()
+    with pytest.raises(RuntimeError, match="not connected"):
+        first.get_observation()
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"task": "juggle"}, "task must be one of"),
+        ({"episode_time_s": 0}, "episode_time_s must be > 0, got 0"),
+    ],
+)
+def test_invalid_settings_are_refused(settings, message):
+    with pytest.raises(ConfigError, match=message):
+        ForceSimRobotConfig(**settings)
