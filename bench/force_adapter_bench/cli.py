@@ -4,6 +4,7 @@
     force-adapter-bench run paper --results benchmarks/results/closed_loop/paper
     force-adapter-bench report paper --results ...    # the report of the cells finished so far
     force-adapter-bench stages demo                   # what a run would do now
+    force-adapter-bench router <checkpoint> --task insert_plug   # FVLMoE's routing over the task
 
 Run it again after an interruption: finished stages are skipped, a training continues from its
 last checkpoint.
@@ -12,13 +13,16 @@ last checkpoint.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from lerobot_env_forcesim.tasks import TASKS
+
 from .commands import Layout
 from .pipeline import build_stages, claim_folder
-from .plan import load_plan, shipped_plans
+from .plan import EvalPlan, load_plan, shipped_plans
 from .report import load_cells, rate, write_report
 from .scheduler import ProcessRunner, StageFailed, run_stages, subprocess_env
 
@@ -36,7 +40,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if name == "run":
             sub.add_argument("--jobs", type=int, default=2, help="stages run at once, one thread each (default 2)")
             sub.add_argument("--device", default="cpu", help="torch device for training and evaluation (cpu, cuda)")
+    router = commands.add_parser("router", help="FVLMoE's top-1 routing over a task's progress (CSV, PNG)")
+    router.add_argument("checkpoint", type=Path, help="a trained fvlmoe pi0_force checkpoint (pretrained_model)")
+    router.add_argument("--task", required=True, choices=sorted(TASKS))
+    router.add_argument("--episodes", type=int, default=20, help="rollouts to average over (default 20)")
+    router.add_argument("--seed", type=int, default=EvalPlan.seed, help="first rollout's seed (default: the plans')")
+    router.add_argument("--bins", type=int, default=100, help="task-progress bins (default 100)")
+    router.add_argument("--output", type=Path, default=Path("outputs/router"), help="folder of the CSV and PNG")
+    router.add_argument("--device", default="cpu")
     args = parser.parse_args(argv)
+    if args.command == "router":
+        return run_router(args)
     try:
         plan = load_plan(args.plan)
         output = args.output or Path("outputs") / "bench" / plan.name
@@ -61,6 +75,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("force-adapter-bench: interrupted; run the same command again to continue", file=sys.stderr)
         return 130
     print_summary(plan, layout, report)
+    return 0
+
+
+def run_router(args: argparse.Namespace) -> int:
+    from .router import collect, profile, write_profile
+
+    try:
+        for name in ("episodes", "bins"):
+            if getattr(args, name) < 1:
+                raise ValueError(f"--{name} must be >= 1, got {getattr(args, name)}")
+        if not (args.checkpoint / "config.json").is_file():
+            raise FileNotFoundError(f"{args.checkpoint} is not a checkpoint folder (no config.json)")
+        episodes = collect(args.checkpoint.resolve(), args.task, args.episodes, args.seed, args.device)
+        num_experts = json.loads((args.checkpoint / "config.json").read_text())["force_adapter"]["num_experts"]
+        summary = {
+            "checkpoint": str(args.checkpoint), "task": args.task, "episodes": len(episodes), "bins": args.bins,
+            "seeds": [e.seed for e in episodes], "successes": sum(e.success for e in episodes),
+            "lengths": [e.length for e in episodes], "num_experts": num_experts,
+        }  # fmt: skip
+        paths = write_profile(profile(episodes, num_experts, args.bins), args.output, args.task, summary)
+    except (OSError, ValueError) as error:
+        print(f"force-adapter-bench: error: {error}", file=sys.stderr)
+        return 2
+    print(f"{summary['successes']}/{len(episodes)} episodes succeeded; " + ", ".join(str(p) for p in paths))
     return 0
 
 

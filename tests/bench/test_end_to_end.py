@@ -1,10 +1,13 @@
 """A tiny plan through the real CLIs: record, tokenizer, lerobot-train, lerobot-eval, report; then resume."""
 
+import csv
 import json
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 BIN = Path(sys.executable).parent
 TINY = """
@@ -52,9 +55,16 @@ def bench(*args, cwd):
     return done.stdout
 
 
-def test_a_tiny_plan_runs_end_to_end_and_resumes_without_recomputing(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY)
-    out = bench("run", "tiny.toml", "--output", "out", cwd=tmp_path)
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> tuple[Path, str]:
+    """The tiny plan, run once: its folder and the run's output."""
+    folder = tmp_path_factory.mktemp("tiny")
+    (folder / "tiny.toml").write_text(TINY)
+    return folder, bench("run", "tiny.toml", "--output", "out", cwd=folder)
+
+
+def test_a_tiny_plan_runs_end_to_end_and_resumes_without_recomputing(tiny_run):
+    tmp_path, out = tiny_run
     results = tmp_path / "out" / "results"
     cells = sorted(p.name for p in (results / "cells").glob("*.json"))
     assert cells == ["press_pump__fvlmoe__force_replay.json", "press_pump__fvlmoe__force_zero.json",
@@ -85,6 +95,27 @@ def test_a_tiny_plan_runs_end_to_end_and_resumes_without_recomputing(tmp_path):
     assert (train / "000004").is_dir() and (results / "cells" / "press_pump__fvlmoe__force_zero.json").is_file()
     assert (results / "cells" / "press_pump__none__nominal.json").stat().st_mtime_ns == kept
     assert "to run" not in bench("stages", "tiny.toml", "--output", "out", cwd=tmp_path)
+
+
+def test_the_router_command_profiles_a_trained_fvlmoe_checkpoint_and_refuses_others(tiny_run):
+    folder = tiny_run[0]
+    checkpoint = folder / "out" / "train" / "press_pump" / "fvlmoe" / "checkpoints" / "last" / "pretrained_model"
+    out = bench("router", str(checkpoint), "--task", "press_pump", "--episodes", "2", "--bins", "10",
+                "--output", "router", cwd=folder)  # fmt: skip
+    assert "episodes succeeded" in out
+    rows = list(csv.DictReader((folder / "router" / "router_press_pump.csv").open()))
+    assert len(rows) == 10 and all(row["episodes"] == "2" for row in rows)  # every episode reaches every bin
+    for row in rows:
+        assert sum(float(row[f"top1_share_{e}"]) for e in range(4)) == pytest.approx(1.0, abs=1e-5)
+        top1 = sum(float(row[f"top1_prob_{e}"]) for e in range(4))
+        assert 0.25 <= top1 <= 1.0  # the top-1 probability of 4 experts
+    summary = json.loads((folder / "router" / "router_press_pump.json").read_text())
+    assert summary["seeds"] == [100_000, 100_001] and (folder / "router" / "router_press_pump.png").stat().st_size
+
+    none = checkpoint.parents[3] / "none" / "checkpoints" / "last" / "pretrained_model"
+    done = subprocess.run([str(BIN / "force-adapter-bench"), "router", str(none), "--task", "press_pump"], cwd=folder,
+                          capture_output=True, text=True, check=False)  # fmt: skip
+    assert done.returncode == 2 and "is not an fvlmoe policy (fusion: none)" in done.stderr
 
 
 def test_a_results_folder_of_another_plan_is_refused(tmp_path):
