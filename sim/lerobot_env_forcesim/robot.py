@@ -13,7 +13,8 @@ succeeded or failed); the first observation after that resets the scene (seed ``
 simulator resets itself, so record with ``--dataset.reset_time_s=0``: during a reset phase LeRobot
 keeps asking the expert for actions, which would play the next scene before its episode is
 recorded. Each finished episode is logged with its success, and with ``metrics_path`` written as
-one JSON line (`ForceSimEnv`'s metrics).
+one JSON line (`ForceSimEnv`'s metrics). MuJoCo renders through an EGL context of the thread that
+connected the robot: observe it from that thread (LeRobot's record loop and robot client do).
 """
 
 from __future__ import annotations

@@ -25,6 +25,7 @@ from lerobot.processor import (
     make_default_policy_processor_steps,
     make_policy_processor_pipelines,
 )
+from lerobot.utils.constants import OBS_STATE
 
 from .configuration_pi0_force import PI0ForceConfig
 
@@ -61,7 +62,10 @@ def make_pi0_force_pre_post_processors(
         padding_side="right",
         padding="max_length",
     )
-    force = ForceShapeProcessorStep(key=config.force_key, dim=config.force_adapter.force_dim)
+    state = config.robot_state_feature
+    force = ForceShapeProcessorStep(
+        key=config.force_key, dim=config.force_adapter.force_dim, state_dim=state.shape[0] if state else None
+    )
     return make_policy_processor_pipelines(
         input_steps=[steps.rename_observations, steps.add_batch_dim, force, Pi0NewLineProcessor(), tokenizer,
                      steps.to_device, relative, steps.normalize],
@@ -73,14 +77,26 @@ def make_pi0_force_pre_post_processors(
 @ProcessorStepRegistry.register(name="force_shape_check")
 @dataclass
 class ForceShapeProcessorStep(ObservationProcessorStep):
-    """Batch an unbatched force reading ([dim] -> [1, dim], which LeRobot's batching step leaves alone) and
-    refuse any other shape than [B, dim] with a message naming the key, before the normalizer broadcasts it."""
+    """The force reading as the policy needs it, before the normalizer sees it.
+
+    - An unbatched reading is batched ([dim] -> [1, dim], which LeRobot's batching step leaves alone);
+      any other shape than [B, dim] is refused with a message naming the key.
+    - Without a force key, a state of exactly ``state_dim + dim`` values is the robot's state with
+      the wrench after it: what LeRobot's robot paths (``lerobot-record``, the async policy server)
+      make of `lerobot_robot_ft.WithFTSensor`'s observation, which they fold into one state vector.
+      The last ``dim`` values become the force. (``state_dim`` None: checkpoints saved before it.)
+    """
 
     key: str = "observation.force"
     dim: int = 6
+    state_dim: int | None = None
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         force = observation.get(self.key)
+        state = observation.get(OBS_STATE)
+        folded = self.state_dim is not None and isinstance(state, torch.Tensor)
+        if force is None and folded and state.shape[-1] == self.state_dim + self.dim:
+            return {**observation, OBS_STATE: state[..., : self.state_dim], self.key: state[..., self.state_dim :]}
         if not isinstance(force, torch.Tensor):
             return observation  # absent (fusion none) or not yet a tensor: the policy checks it
         if force.shape == (self.dim,):
@@ -90,7 +106,7 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
         return observation
 
     def get_config(self) -> dict[str, Any]:
-        return {"key": self.key, "dim": self.dim}
+        return {"key": self.key, "dim": self.dim, "state_dim": self.state_dim}
 
     def transform_features(self, features):
         return features

@@ -80,3 +80,32 @@ def test_non_finite_force_statistics_are_refused_naming_the_statistic():
     stats = {**STATS, "observation.force": {**STATS["observation.force"], "std": torch.full((6,), float("nan"))}}
     with pytest.raises(ValueError, match=r"stats\['observation.force'\]\['std'\] is not finite"):
         make_pi0_force_pre_post_processors(force_config(), stats)
+
+
+@pytest.mark.parametrize(
+    ("state_dim", "observation", "expected_state", "expected_force"),
+    [
+        # LeRobot's robot paths fold WithFTSensor's wrench into the state: its last 6 values become the force.
+        (5, {"observation.state": torch.arange(11.0)[None]}, torch.arange(5.0)[None], torch.arange(5.0, 11.0)[None]),
+        # Any other width, or a force key present, or no state_dim (older checkpoints): left as it is.
+        (5, {"observation.state": torch.arange(9.0)[None]}, torch.arange(9.0)[None], None),
+        (5, {"observation.state": torch.arange(11.0)[None], "observation.force": torch.ones(1, 6)},
+         torch.arange(11.0)[None], torch.ones(1, 6)),
+        (None, {"observation.state": torch.arange(11.0)[None]}, torch.arange(11.0)[None], None),
+    ],
+)  # fmt: skip
+def test_a_state_with_the_wrench_after_it_is_split(state_dim, observation, expected_state, expected_force):
+    step = ForceShapeProcessorStep(key="observation.force", dim=6, state_dim=state_dim)
+    out = step.observation(observation)
+    assert torch.equal(out["observation.state"], expected_state)
+    if expected_force is None:
+        assert "observation.force" not in out
+    else:
+        assert torch.equal(out["observation.force"], expected_force)
+
+
+def test_the_pipeline_saves_the_policys_state_size():
+    install_tokenizer()
+    pre, _ = make_pi0_force_pre_post_processors(force_config(), STATS)
+    step = next(s for s in pre.steps if isinstance(s, ForceShapeProcessorStep))
+    assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5}
