@@ -8,7 +8,8 @@ the prompt with ``config.tokenizer`` (PaliGemma's by default, as pi0; a local fo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import logging
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
@@ -29,6 +30,7 @@ from lerobot.utils.constants import OBS_STATE
 
 from .configuration_pi0_force import PI0ForceConfig
 
+logger = logging.getLogger(__name__)
 REQUIRED_STATS = {
     NormalizationMode.MEAN_STD: ("mean", "std"),
     NormalizationMode.MIN_MAX: ("min", "max"),
@@ -90,12 +92,20 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
     key: str = "observation.force"
     dim: int = 6
     state_dim: int | None = None
+    _said_split: bool = field(default=False, init=False, repr=False)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         force = observation.get(self.key)
         state = observation.get(OBS_STATE)
         folded = self.state_dim is not None and isinstance(state, torch.Tensor)
         if force is None and folded and state.shape[-1] == self.state_dim + self.dim:
+            if not self._said_split:
+                logger.warning(
+                    f"no {self.key!r} came and {OBS_STATE!r} has {state.shape[-1]} values, the policy's "
+                    f"{self.state_dim} plus {self.dim}: taking its last {self.dim} as the force (how LeRobot's robot "
+                    "paths pass lerobot_robot_ft.WithFTSensor's wrench)"
+                )
+                self._said_split = True
             return {**observation, OBS_STATE: state[..., : self.state_dim], self.key: state[..., self.state_dim :]}
         if not isinstance(force, torch.Tensor):
             return observation  # absent (fusion none) or not yet a tensor: the policy checks it

@@ -94,9 +94,11 @@ def test_non_finite_force_statistics_are_refused_naming_the_statistic():
         (None, {"observation.state": torch.arange(11.0)[None]}, torch.arange(11.0)[None], None),
     ],
 )  # fmt: skip
-def test_a_state_with_the_wrench_after_it_is_split(state_dim, observation, expected_state, expected_force):
+def test_a_state_with_the_wrench_after_it_is_split(state_dim, observation, expected_state, expected_force, caplog):
     step = ForceShapeProcessorStep(key="observation.force", dim=6, state_dim=state_dim)
     out = step.observation(observation)
+    split = "taking its last 6 as the force" in caplog.text
+    assert split == (expected_force is not None and "observation.force" not in observation)  # said, not silent
     assert torch.equal(out["observation.state"], expected_state)
     if expected_force is None:
         assert "observation.force" not in out
