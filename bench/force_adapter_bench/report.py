@@ -90,10 +90,11 @@ def _ordering(plan: Plan, cells: dict) -> list[str]:
             continue
         order = sorted(plan.fusions, key=lambda f: -c[f]["success_rate"])
         separated = not intervals_overlap(tuple(c["fvlmoe"]["wilson95"]), tuple(c["none"]["wilson95"]))
-        lines.append(
-            f"- `{task}`: " + " > ".join(f"{f} ({100 * c[f]['success_rate']:.0f}%)" for f in order)
-            + f"; fvlmoe and none intervals {'do not overlap' if separated else 'overlap'}"
-        )
+        ranking = f"{order[0]} ({100 * c[order[0]]['success_rate']:.0f}%)"
+        for better, fusion in zip(order, order[1:]):
+            tie = c[better]["successes"] == c[fusion]["successes"] and c[better]["episodes"] == c[fusion]["episodes"]
+            ranking += f" {'=' if tie else '>'} {fusion} ({100 * c[fusion]['success_rate']:.0f}%)"
+        lines.append(f"- `{task}`: {ranking}; fvlmoe and none intervals {'do not overlap' if separated else 'overlap'}")
     return [*lines, ""]
 
 
@@ -117,7 +118,8 @@ def _sensitivity(plan: Plan, cells: dict) -> list[str]:
 
 
 def _measures(plan: Plan, cells: dict) -> list[str]:
-    head = "| task | policy | success | mean contact force (N) | peak force (N): mean / max | time to success (s) | task measure |"
+    head = ("| task | policy | success | mean contact force (N) | peak force (N): mean / max | time to success (s) "
+            "| task measure |")
     lines = ["## Forces and task measures, default variant", "", head, "|---|---|---|---|---|---|---|"]
     for task in plan.tasks:
         for fusion in plan.fusions:
@@ -142,7 +144,8 @@ def _generalization(plan: Plan, cells: dict) -> list[str]:
     lines = ["## Generalization: policies trained on the default variant, evaluated on the others", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for fusion in plan.fusions:
-        lines.append(f"| {FUSION_NAMES.get(fusion, fusion)} | " + " | ".join(rate(cells.get((t, fusion, c))) for t, c in columns) + " |")
+        rates = " | ".join(rate(cells.get((t, fusion, c))) for t, c in columns)
+        lines.append(f"| {FUSION_NAMES.get(fusion, fusion)} | {rates} |")
     return [*lines, ""]
 
 
@@ -161,7 +164,9 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
         kinds[name.split("/")[0]] = kinds.get(name.split("/")[0], 0.0) + wall
     lines.append("- Wall time of the stages (summed over stages run in parallel): "
                  + ", ".join(f"{k} {v / 60:.1f} min" for k, v in kinds.items()))  # fmt: skip
-    lines.append(f"- Machine: {machine['cpu']}, {machine['cores']} cores, one thread a process; Python {machine['python']}")
+    lines.append(
+        f"- Machine: {machine['cpu']}, {machine['cores']} cores, one thread a process; Python {machine['python']}"
+    )
     videos = [(key, c["video"]) for key, c in sorted(cells.items()) if c.get("video")]
     if videos:
         lines += ["", "Rollout videos (the first episode of each cell): " + ", ".join(
@@ -195,13 +200,15 @@ def plot(plan: Plan, cells: dict, folder: Path) -> list[Path]:
                     continue
                 xs.append(x + (i - (len(plan.fusions) - 1) / 2) * width)
                 ys.append(value(cell))
-                low, high = (100 * cell["wilson95"][0], 100 * cell["wilson95"][1]) if name == "success_rate.png" else (ys[-1], ys[-1])
+                interval = (100 * cell["wilson95"][0], 100 * cell["wilson95"][1])
+                low, high = interval if name == "success_rate.png" else (ys[-1], ys[-1])
                 errors[0].append(max(0.0, ys[-1] - low))  # rounding can put a bound a hair past the rate
                 errors[1].append(max(0.0, high - ys[-1]))
             if xs:  # one colour per fusion in every plot; unfinished fusions are left out of the legend
                 ax.bar(xs, ys, width, yerr=errors if name == "success_rate.png" else None, capsize=2, label=fusion,
                        color=f"C{i}")  # fmt: skip
-        ax.set_xticks(range(len(groups)), [f"{t}\n{c}" for t, c in groups], fontsize=7, rotation=30 if len(groups) > 6 else 0)
+        labels = [f"{t}\n{c}" for t, c in groups]
+        ax.set_xticks(range(len(groups)), labels, fontsize=7, rotation=30 if len(groups) > 6 else 0)
         ax.set_ylabel(ylabel)
         ax.legend(fontsize=8)
         fig.tight_layout()

@@ -88,3 +88,13 @@ def test_a_partial_report_says_so(tmp_path):
     (tmp_path / "cells" / "press_pump__none__nominal.json").write_text(json.dumps(c))
     text = render_markdown(PLAN, load_cells(tmp_path), {}, {"cpu": "x", "cores": 2, "python": "3.12"})
     assert "**Partial**: 1 of 4 cells evaluated so far." in text and "| pi0 + FVLMoE (ForceVLA) | - | - |" in text
+
+
+def test_equal_successes_are_ranked_as_a_tie():
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "state_concat", "fvlmoe"]\n'
+                      '[eval]\nepisodes = 4\n')
+    cells = {(c["task"], c["fusion"], c["condition"]): c for c in
+             (cell("press_pump", "none", "nominal", 0), cell("press_pump", "state_concat", "nominal", 1),
+              cell("press_pump", "fvlmoe", "nominal", 1))}  # fmt: skip
+    text = render_markdown(plan, cells, {}, {"cpu": "x", "cores": 2, "python": "3.12"})
+    assert "- `press_pump`: state_concat (25%) = fvlmoe (25%) > none (0%); fvlmoe and none intervals overlap" in text
