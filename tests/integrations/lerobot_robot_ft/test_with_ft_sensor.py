@@ -188,3 +188,12 @@ def test_lerobot_record_records_the_wrench_and_split_force_moves_it_to_observati
     converted = split_force(tmp_path / "recorded", tmp_path / "converted", force_slice=slice(2, 8))
     assert converted.meta.features["observation.state"]["shape"] == (2,)
     np.testing.assert_allclose(converted[len(converted) - 1]["observation.force"].numpy(), CONTACT, atol=1e-5)
+
+
+def test_the_config_round_trips_through_draccus_as_lerobot_saves_configs(tmp_path):
+    with NetFTEmulator() as device:
+        config = robot_from_flags(device, tmp_path, "--robot.max_age_s=0.02").config
+    encoded = draccus.encode(config, RobotConfig)
+    assert encoded["type"] == "with_ft_sensor" and encoded["robot"]["type"] == "fake_arm"
+    assert encoded["sensor"]["type"] == "netft"
+    assert draccus.decode(RobotConfig, encoded) == config
