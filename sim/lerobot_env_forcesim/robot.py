@@ -52,6 +52,10 @@ class ForceSimRobotConfig(RobotConfig):
         super().__post_init__()
         if self.task not in TASKS:
             raise ConfigError(f"task must be one of {sorted(TASKS)}, got {self.task!r}")
+        if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0 or 500 % self.fps:
+            raise ConfigError(f"fps must be a positive int dividing the simulator's 500 Hz, got {self.fps!r}")
+        if isinstance(self.image_size, bool) or not isinstance(self.image_size, int) or self.image_size < 1:
+            raise ConfigError(f"image_size must be a positive int (pixels), got {self.image_size!r}")
         if self.episode_time_s is not None and not self.episode_time_s > 0:
             raise ConfigError(f"episode_time_s must be > 0, got {self.episode_time_s}")
 
@@ -140,7 +144,8 @@ class ForceSimRobot(Robot):
         if terminated or self.env.steps >= self.env.task.max_steps:
             self._done = True
             self._finish_episode("success" if info["is_success"] else "failure", info["is_success"])
-        return dict(zip(ACTION_NAMES, map(float, np.clip(command, *_limits(self.env))), strict=True))
+        applied = np.clip(command, self.env.action_space.low, self.env.action_space.high)  # as the env clips it
+        return dict(zip(ACTION_NAMES, map(float, applied), strict=True))
 
     def disconnect(self) -> None:
         if self.env is None:
@@ -169,10 +174,6 @@ class ForceSimRobot(Robot):
     def _check_connected(self) -> None:
         if self.env is None:
             raise RuntimeError("the forcesim robot is not connected; call connect() first")
-
-
-def _limits(env: ForceSimEnv) -> tuple[np.ndarray, np.ndarray]:
-    return env.action_space.low, env.action_space.high
 
 
 def live_robot(robot_id: str | None = None) -> ForceSimRobot:

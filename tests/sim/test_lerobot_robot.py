@@ -95,6 +95,8 @@ def test_the_expert_and_the_sensor_need_a_connected_robot(tmp_path):
     [
         ({"task": "juggle"}, "task must be one of"),
         ({"episode_time_s": 0}, "episode_time_s must be > 0, got 0"),
+        ({"fps": 30}, "fps must be a positive int dividing the simulator's 500 Hz, got 30"),
+        ({"image_size": 0}, r"image_size must be a positive int \(pixels\), got 0"),
     ],
 )
 def test_invalid_settings_are_refused(settings, message):
