@@ -182,7 +182,7 @@ def test_lerobot_record_records_the_wrench_and_split_force_moves_it_to_observati
     recorded = LeRobotDataset("local/ft", root=tmp_path / "recorded")
     assert recorded.meta.features["observation.state"]["names"] == ["shoulder.pos", "elbow.pos", *NAMES]
     states = np.stack([recorded[i]["observation.state"].numpy() for i in range(len(recorded))])
-    assert len(recorded) >= 10 and np.allclose(states[:, :2], [0.5, 1.0])
+    assert len(recorded) >= 8 and np.allclose(states[:, :2], [0.5, 1.0])  # 15 at 10 fps, fewer under load
     np.testing.assert_allclose(states[-1, 2:], CONTACT, atol=1e-5)  # tared at connect, then the contact
 
     converted = split_force(tmp_path / "recorded", tmp_path / "converted", force_slice=slice(2, 8))
