@@ -73,7 +73,8 @@ def test_without_tare_the_raw_wrench_is_observed(tmp_path):
         robot.connect()
         try:
             observation = robot.get_observation()
-            np.testing.assert_allclose([observation[f"wrist.{a}"] for a in ["fx", "fy", "fz", "tx", "ty", "tz"]], WRENCH, atol=1e-6)
+            wrench = [observation[name.replace("force.", "wrist.")] for name in NAMES]
+            np.testing.assert_allclose(wrench, WRENCH, atol=1e-6)
         finally:
             robot.disconnect()
 
