@@ -5,10 +5,15 @@ and an "expert" turns H action tokens [b, H, e] into actions [b, H, a]; `ToyHost
 a real host does (class swap, adapter attached as a submodule, FVLMoE's guidance added to the H
 action tokens) so that `wrap_policy`, `unwrap_policy`, the registry and the LoRA helpers can be
 checked on it. Not imported by the package: ``from force_adapter.testing import ToyHost``.
+
+`HostCase` is what the host contract suite (``tests/force_adapter/test_host_contract.py``) needs of
+a host; every installed host registers one under the ``force_adapter.host_cases`` entry point.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache
 
 import torch
@@ -23,7 +28,9 @@ ADAPTER_ATTR = "force_adapter"
 class ToyPolicy(nn.Module):
     """batch: ``tokens`` [b, n] (ids, 0 = padding), ``noisy_actions`` [b, H, a]; returns actions [b, H, a]."""
 
-    def __init__(self, vlm_width: int = 16, expert_width: int = 8, horizon: int = 3, vocab: int = 32, action_dim: int = 2):
+    def __init__(
+        self, vlm_width: int = 16, expert_width: int = 8, horizon: int = 3, vocab: int = 32, action_dim: int = 2
+    ):
         super().__init__()
         self.horizon = horizon
         self.embed = nn.Embedding(vocab, vlm_width)
@@ -107,3 +114,28 @@ def toy_batch(batch_size: int = 4, seed: int = 0, policy: ToyPolicy | None = Non
     tokens[0, 3:] = 0
     actions = torch.randn(batch_size, policy.horizon, policy.action_out.out_features, generator=g)
     return {"tokens": tokens, "noisy_actions": actions, "observation.force": torch.randn(batch_size, 6, generator=g)}
+
+
+@dataclass(frozen=True)
+class HostCase:
+    """One host's policy for the contract suite: how to build it, feed it and read its outputs.
+
+    ``loss`` and ``actions`` seed torch themselves, so two calls on equal policies give equal tensors.
+    """
+
+    name: str
+    make_policy: Callable[[int], nn.Module]  # a fresh base policy from a seed
+    make_batch: Callable[[], dict[str, Tensor]]  # a batch with a [b, 6] force under "observation.force"
+    loss: Callable[[nn.Module, dict[str, Tensor]], Tensor]  # the training loss
+    actions: Callable[[nn.Module, dict[str, Tensor]], Tensor]  # what the policy outputs at inference
+
+
+def toy_case() -> HostCase:
+    """The toy host in the contract suite."""
+
+    def make_policy(seed: int) -> ToyPolicy:
+        torch.manual_seed(seed)
+        return ToyPolicy()
+
+    return HostCase("toy", make_policy, toy_batch, lambda policy, batch: policy(batch).pow(2).mean(),
+                    lambda policy, batch: policy(batch))  # fmt: skip

@@ -1,29 +1,11 @@
-"""Tiny random LeRobot pi0 policies and batches (2 layers, 8 heads, 56 px, two camera slots)."""
+"""Fixtures of tiny random pi0 policies and batches (`lerobot_policy_pi0_force.testing`)."""
 
 import pytest
 import torch
-from lerobot.configs.types import FeatureType, PolicyFeature
-from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+from lerobot_policy_pi0_force.testing import tiny_batch, tiny_config
 
-CHUNK, STATE, ACTION, PROMPT = 6, 5, 4, 10
-CAMERAS = ("observation.images.front", "observation.images.wrist")
-
-
-def tiny_config(**overrides) -> SizedPI0Config:
-    features = {cam: PolicyFeature(FeatureType.VISUAL, (3, 56, 56)) for cam in CAMERAS}
-    features["observation.state"] = PolicyFeature(FeatureType.STATE, (STATE,))
-    settings = {
-        "chunk_size": CHUNK,
-        "n_action_steps": CHUNK,
-        "max_state_dim": 12,
-        "max_action_dim": 8,
-        "tokenizer_max_length": PROMPT,
-        "num_inference_steps": 4,
-        "device": "cpu",
-        "input_features": features,
-        "output_features": {"action": PolicyFeature(FeatureType.ACTION, (ACTION,))},
-    }
-    return SizedPI0Config.tiny(**{**settings, **overrides})
+__all__ = ["seeded", "tiny_config"]  # imported by the tests of this folder
 
 
 @pytest.fixture
@@ -37,21 +19,7 @@ def make_policy():
 
 @pytest.fixture
 def make_batch():
-    def make(batch_size: int = 3, seed: int = 0, cameras=CAMERAS) -> dict:
-        g = torch.Generator().manual_seed(seed)
-        mask = torch.ones(batch_size, PROMPT, dtype=torch.bool)
-        mask[0, 6:] = False  # a padded prompt
-        batch = {cam: torch.rand(batch_size, 3, 56, 56, generator=g) for cam in cameras}
-        batch |= {
-            "observation.state": torch.randn(batch_size, STATE, generator=g),
-            "observation.force": torch.randn(batch_size, 6, generator=g),
-            "observation.language.tokens": torch.randint(0, 1024, (batch_size, PROMPT), generator=g),
-            "observation.language.attention_mask": mask,
-            "action": torch.randn(batch_size, CHUNK, ACTION, generator=g),
-        }
-        return batch
-
-    return make
+    return tiny_batch
 
 
 def seeded(fn, seed: int = 1):

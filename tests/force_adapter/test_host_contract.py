@@ -1,0 +1,80 @@
+"""The host contract: what every installed host guarantees, checked on each (PEFT-style, one suite for all).
+
+The cases are the toy host's and every ``force_adapter.host_cases`` entry point (one per installed
+integration), so a new host is held to the same claims by installing it.
+"""
+
+from importlib.metadata import entry_points
+
+import pytest
+import torch
+
+from force_adapter import ForceAdapterConfig, register_host, unwrap_policy, wrap_policy
+from force_adapter.lora import apply_lora, load_lora, save_lora
+from force_adapter.testing import HostCase, ToyHost, toy_case
+
+register_host(ToyHost())
+CASES = {"toy": toy_case} | {point.name: point.load() for point in entry_points(group="force_adapter.host_cases")}
+ACTIVE = ForceAdapterConfig(zero_init_output=False, num_experts=2)
+
+
+@pytest.fixture(params=sorted(CASES))
+def case(request) -> HostCase:
+    return CASES[request.param]()
+
+
+def test_the_installed_integrations_bring_their_cases():
+    assert "lerobot_pi0" in CASES  # installed by the set-up: its absence would silently shrink the suite
+
+
+def test_a_fresh_wrap_equals_the_base_exactly(case):
+    batch = case.make_batch()
+    base, wrapped = case.make_policy(0), wrap_policy(case.make_policy(0))
+    assert torch.equal(case.loss(wrapped, batch), case.loss(base, batch))
+    assert torch.equal(case.actions(wrapped, batch), case.actions(base, batch))
+    assert isinstance(wrapped, type(base))  # still an instance of its class: its API is kept
+
+
+def test_a_trained_adapter_reads_the_force(case):
+    batch = case.make_batch()
+    policy = wrap_policy(case.make_policy(0), ACTIVE)
+    flipped = {**batch, "observation.force": -batch["observation.force"]}
+    assert not torch.allclose(case.actions(policy, batch), case.actions(policy, flipped))
+
+
+def test_unwrap_restores_the_class_and_every_parameter(case):
+    policy = case.make_policy(0)
+    kind, before = type(policy), {k: v.clone() for k, v in policy.state_dict().items()}
+    restored = unwrap_policy(wrap_policy(policy, ACTIVE))
+    assert restored is policy and type(restored) is kind
+    after = restored.state_dict()
+    assert after.keys() == before.keys() and all(torch.equal(after[k], before[k]) for k in before)
+
+
+def test_bad_requests_and_inputs_are_refused_naming_what_is_wrong(case):
+    policy = wrap_policy(case.make_policy(0))
+    with pytest.raises(ValueError, match="is already wrapped with a force adapter; unwrap_policy it first"):
+        wrap_policy(policy)
+    with pytest.raises(ValueError, match="is not wrapped with a force adapter; nothing to unwrap"):
+        unwrap_policy(case.make_policy(0))
+    batch = case.make_batch()
+    without = {k: v for k, v in batch.items() if k != "observation.force"}
+    with pytest.raises(KeyError, match="batch has no force key 'observation.force'"):
+        case.actions(policy, without)
+    with pytest.raises(ValueError, match="observation.force"):
+        case.actions(policy, {**batch, "observation.force": batch["observation.force"][:, :3]})
+
+
+def test_lora_round_trips_through_its_checkpoint(case, tmp_path):
+    model = apply_lora(wrap_policy(case.make_policy(0), ACTIVE), r=2)
+    with torch.no_grad():
+        for name, param in model.named_parameters():
+            if "lora_B" in name:
+                param.normal_(std=0.1)
+    batch = case.make_batch()
+    expected = case.actions(model, batch)
+    save_lora(model, tmp_path)
+    reloaded = load_lora(wrap_policy(case.make_policy(0), ACTIVE), tmp_path)
+    # equal weights; PEFT's inference-mode path may round differently (seen: 2e-7 on pi0)
+    torch.testing.assert_close(case.actions(reloaded, batch), expected, rtol=1e-5, atol=1e-6)
+    assert not torch.allclose(case.actions(wrap_policy(case.make_policy(0), ACTIVE), batch), expected)  # LoRA mattered
