@@ -1,6 +1,7 @@
 """The host contract: what every installed host guarantees, checked on each (PEFT-style, one suite for all).
 
-The cases are the toy host's and every ``force_adapter.host_cases`` entry point (one per installed
+Claims: a fresh wrap equals the base, the force is read, FVLMoE runs once per chunk, unwrap
+restores, bad requests and inputs are refused, LoRA round-trips. The cases are the toy host's and every ``force_adapter.host_cases`` entry point (one per installed
 integration), so a new host is held to the same claims by installing it.
 """
 
@@ -9,7 +10,7 @@ from importlib.metadata import entry_points
 import pytest
 import torch
 
-from force_adapter import ForceAdapterConfig, register_host, unwrap_policy, wrap_policy
+from force_adapter import ForceAdapterConfig, FVLMoE, register_host, unwrap_policy, wrap_policy
 from force_adapter.lora import apply_lora, load_lora, save_lora
 from force_adapter.testing import HostCase, ToyHost, toy_case
 
@@ -40,6 +41,20 @@ def test_a_trained_adapter_reads_the_force(case):
     policy = wrap_policy(case.make_policy(0), ACTIVE)
     flipped = {**batch, "observation.force": -batch["observation.force"]}
     assert not torch.allclose(case.actions(policy, batch), case.actions(policy, flipped))
+
+
+def test_fvlmoe_runs_once_per_action_chunk(case):
+    """Not once per denoising step: the guidance is computed with the VLM output and reused."""
+    policy = wrap_policy(case.make_policy(0), ACTIVE)
+    adapters = [module for module in policy.modules() if isinstance(module, FVLMoE)]
+    assert len(adapters) == 1
+    calls = []
+    handle = adapters[0].register_forward_hook(lambda *_: calls.append(1))
+    try:
+        case.actions(policy, case.make_batch())
+    finally:
+        handle.remove()
+    assert len(calls) == 1
 
 
 def test_unwrap_restores_the_class_and_every_parameter(case):
