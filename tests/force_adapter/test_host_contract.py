@@ -1,8 +1,9 @@
 """The host contract: what every installed host guarantees, checked on each (PEFT-style, one suite for all).
 
 Claims: a fresh wrap equals the base, the force is read, FVLMoE runs once per chunk, unwrap
-restores, bad requests and inputs are refused, LoRA round-trips. The cases are the toy host's and every ``force_adapter.host_cases`` entry point (one per installed
-integration), so a new host is held to the same claims by installing it.
+restores, bad requests and inputs are refused, LoRA round-trips. The cases are the toy host's and
+every ``force_adapter.host_cases`` entry point (one per installed integration), so a new host is
+held to the same claims by installing it.
 """
 
 from importlib.metadata import entry_points
