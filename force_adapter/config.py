@@ -92,10 +92,10 @@ class ForceAdapterConfig:
         if not isinstance(self.force_key, str) or not self.force_key:
             raise ConfigError(f"force_key must be a non-empty string, got {self.force_key!r}")
         for name in ("force_dim", "num_heads", "num_experts", "top_k"):
-            _check_positive_int(name, getattr(self, name))
+            check_positive_int(name, getattr(self, name))
         for name in ("vlm_width", "expert_width", "horizon", "head_dim", "expert_hidden"):
             if getattr(self, name) is not None:
-                _check_positive_int(name, getattr(self, name))
+                check_positive_int(name, getattr(self, name))
         if self.top_k > self.num_experts:
             raise ConfigError(f"top_k must be <= num_experts ({self.num_experts}), got {self.top_k}")
         if not self.mlp_ratio > 0:
@@ -166,6 +166,7 @@ def _check_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
         raise ConfigError(f"{name} must be one of {list(choices)}, got {value!r}")
 
 
-def _check_positive_int(name: str, value: object) -> None:
+def check_positive_int(name: str, value: object) -> None:
+    """Raise `ConfigError` unless ``value`` is an int > 0 (a bool is not); for hosts' and plugins' configs too."""
     if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
         raise ConfigError(f"{name} must be a positive int, got {value!r}")

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from lerobot_robot_ft.sensor import AXES
 from tqdm import tqdm
 
 from .env import CAMERAS, ForceSimEnv
@@ -28,7 +29,7 @@ from .experts import make_expert, run_episode
 from .tasks import TASKS
 
 STATE_NAMES = ["x", "y", "z", "qw", "qx", "qy", "qz"]
-FORCE_NAMES = ["fx", "fy", "fz", "tx", "ty", "tz"]
+FORCE_NAMES = list(AXES)  # the sensor interface's names (N, then N m)
 ACTION_NAMES = ["dx", "dy", "dz", "rx", "ry", "rz"]
 MIN_VIDEO_SIZE = 32  # px: smaller frames make LeRobot's video encoder fail after the recording
 

@@ -21,6 +21,7 @@ from torch import nn
 from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
 
 from force_adapter import ConfigError
+from force_adapter.config import check_positive_int
 
 from .pretrained_weights import FORCE_CONFIG_FILE
 
@@ -61,9 +62,7 @@ class SizedPI0Config(PI0Config):
         except ValueError as error:  # pi0's own checks: as ConfigError, so that the CLI shows the reason
             raise ConfigError(str(error)) from error
         for name in SIZE_FIELDS:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise ConfigError(f"{name} must be a positive int, got {value!r}")
+            check_positive_int(name, getattr(self, name))
         if PI0_NUM_HEADS % self.num_kv_heads:
             raise ConfigError(f"num_kv_heads must divide pi0's {PI0_NUM_HEADS} heads, got {self.num_kv_heads}")
         if self.vision_width % self.vision_heads:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from lerobot.robots import RobotConfig
 
 from force_adapter import ConfigError
+from force_adapter.config import check_positive_int
 
 from .sensor import ForceTorqueSensorConfig
 
@@ -58,8 +59,7 @@ class WithFTSensorConfig(RobotConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if isinstance(self.tare_samples, bool) or not isinstance(self.tare_samples, int) or self.tare_samples < 1:
-            raise ConfigError(f"tare_samples must be a positive int, got {self.tare_samples!r}")
+        check_positive_int("tare_samples", self.tare_samples)
         if not self.max_age_s > 0:
             raise ConfigError(f"max_age_s must be > 0, got {self.max_age_s}")
         if not self.prefix or "." in self.prefix:

@@ -22,7 +22,7 @@ from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from lerobot_policy_pi0_force.policy_server import allow_force_aware_policies, force_aware_policy_types
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
-from lerobot_robot_ft import WithFTSensorConfig
+from lerobot_robot_ft import AXES, WithFTSensorConfig
 from offline_assets import TINY_PI0_SETTINGS, install_tokenizer
 
 CAMERAS = ("front", "wrist")
@@ -91,7 +91,7 @@ def test_chunks_are_served_actions_applied_and_the_force_carried_to_the_server(c
 
     def recording_observe():  # what the client's robot observed
         observation = observe()
-        sent_forces.append(np.array([observation[f"force.{a}"] for a in ("fx", "fy", "fz", "tx", "ty", "tz")]))
+        sent_forces.append(np.array([observation[f"force.{axis}"] for axis in AXES]))
         return observation
 
     client.robot.get_observation = recording_observe
