@@ -32,13 +32,15 @@ class ConfigError(Exception):
 
 @dataclass(frozen=True)
 class HostSpec:
-    """What a host policy tells the adapter about itself."""
+    """What a host policy tells the adapter about itself: the widths FVLMoE connects and the chunk size.
+
+    Whether a policy can take a fusion at all (room for the force in its state, say) is its host's
+    rule, checked when the host attaches.
+    """
 
     vlm_width: int
     expert_width: int
     chunk_size: int
-    state_dim: int
-    max_state_dim: int
 
 
 @dataclass
@@ -135,11 +137,6 @@ class ForceAdapterConfig:
             given = getattr(self, name)
             if given is not None and given != expected:
                 raise ConfigError(f"{name}={given} disagrees with the host policy, which has {name}={expected}")
-        if self.fusion == "state_concat" and host.state_dim + self.force_dim > host.max_state_dim:
-            raise ConfigError(
-                f"fusion='state_concat' needs state_dim + force_dim <= max_state_dim, got "
-                f"{host.state_dim} + {self.force_dim} > {host.max_state_dim}"
-            )
         return dataclasses.replace(self, **values)
 
     def to_dict(self) -> dict[str, Any]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import torch
 from torch import Tensor, nn
@@ -79,7 +80,7 @@ class ToyHost:
         return isinstance(policy, ToyPolicy)
 
     def spec(self, policy: ToyPolicy) -> HostSpec:
-        return HostSpec(policy.vlm.out_features, policy.expert.in_features, policy.horizon, 0, 0)
+        return HostSpec(policy.vlm.out_features, policy.expert.in_features, policy.horizon)
 
     def is_wrapped(self, policy: ToyPolicy) -> bool:
         return isinstance(policy, ForceAwareToyPolicy)
@@ -121,6 +122,8 @@ class HostCase:
     """One host's policy for the contract suite: how to build it, feed it and read its outputs.
 
     ``loss`` and ``actions`` seed torch themselves, so two calls on equal policies give equal tensors.
+    ``save``/``load`` (None for a host without checkpoints) write a wrapped policy to a folder and
+    read it back as a user would.
     """
 
     name: str
@@ -128,6 +131,8 @@ class HostCase:
     make_batch: Callable[[], dict[str, Tensor]]  # a batch with a [b, 6] force under "observation.force"
     loss: Callable[[nn.Module, dict[str, Tensor]], Tensor]  # the training loss
     actions: Callable[[nn.Module, dict[str, Tensor]], Tensor]  # what the policy outputs at inference
+    save: Callable[[nn.Module, Path], None] | None = None
+    load: Callable[[Path], nn.Module] | None = None
 
 
 def toy_case() -> HostCase:

@@ -2,7 +2,7 @@ import pytest
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
 
-HOST = HostSpec(vlm_width=2048, expert_width=1024, chunk_size=50, state_dim=7, max_state_dim=32)
+HOST = HostSpec(vlm_width=2048, expert_width=1024, chunk_size=50)
 
 
 def test_defaults_follow_the_paper():
@@ -29,12 +29,6 @@ def test_resolve_takes_widths_and_horizon_from_the_host():
 def test_resolve_rejects_values_that_disagree_with_the_host(field, value):
     with pytest.raises(ConfigError, match=rf"{field}={value} disagrees with the host policy, which has {field}="):
         ForceAdapterConfig(**{field: value}).resolve(HOST)
-
-
-def test_state_concat_must_fit_in_max_state_dim():
-    host = HostSpec(vlm_width=64, expert_width=32, chunk_size=8, state_dim=28, max_state_dim=32)
-    with pytest.raises(ConfigError, match=r"state_dim \+ force_dim <= max_state_dim, got 28 \+ 6 > 32"):
-        ForceAdapterConfig(fusion="state_concat").resolve(host)
 
 
 def test_round_trips_through_dict_and_json():

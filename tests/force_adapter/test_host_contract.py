@@ -1,18 +1,22 @@
 """The host contract: what every installed host guarantees, checked on each (PEFT-style, one suite for all).
 
-Claims: a fresh wrap equals the base, the force is read, FVLMoE runs once per chunk, unwrap
-restores, bad requests and inputs are refused, LoRA round-trips. The cases are the toy host's and
+Claims: a fresh wrap equals the base (loss, actions and every gradient: the split pass is the joint
+pass), the force is read, FVLMoE runs once per chunk, unwrap restores, bad requests and inputs are
+refused, a checkpoint round-trips strictly, LoRA's default targets exist and LoRA round-trips and
+merges. The cases are the toy host's and
 every ``force_adapter.host_cases`` entry point (one per installed integration), so a new host is
 held to the same claims by installing it.
 """
 
+import re
 from importlib.metadata import entry_points
 
 import pytest
 import torch
+from safetensors.torch import load_file, save_file
 
-from force_adapter import ForceAdapterConfig, FVLMoE, register_host, unwrap_policy, wrap_policy
-from force_adapter.lora import apply_lora, load_lora, save_lora
+from force_adapter import ForceAdapterConfig, FVLMoE, find_host, register_host, unwrap_policy, wrap_policy
+from force_adapter.lora import apply_lora, load_lora, merge_lora, save_lora
 from force_adapter.testing import HostCase, ToyHost, toy_case
 
 register_host(ToyHost())
@@ -26,7 +30,7 @@ def case(request) -> HostCase:
 
 
 def test_the_installed_integrations_bring_their_cases():
-    assert "lerobot_pi0" in CASES  # installed by the set-up: its absence would silently shrink the suite
+    assert {"lerobot_pi0", "lerobot_pi05"} <= set(CASES)  # installed by the set-up: else the suite silently shrinks
 
 
 def test_a_fresh_wrap_equals_the_base_exactly(case):
@@ -35,6 +39,26 @@ def test_a_fresh_wrap_equals_the_base_exactly(case):
     assert torch.equal(case.loss(wrapped, batch), case.loss(base, batch))
     assert torch.equal(case.actions(wrapped, batch), case.actions(base, batch))
     assert isinstance(wrapped, type(base))  # still an instance of its class: its API is kept
+
+
+def test_a_fresh_wrap_gives_the_base_gradients(case):
+    """With the adapter contributing zero, the wrapped pass (the split pass on a real host) has the
+    base pass's gradient on every base parameter."""
+    batch = case.make_batch()
+    base, wrapped = case.make_policy(0), wrap_policy(case.make_policy(0))
+    for policy in (base, wrapped):
+        case.loss(policy, batch).backward()
+    base_params = dict(base.named_parameters())
+    compared = 0
+    for name, param in wrapped.named_parameters():
+        if ".force_adapter." in f".{name}":
+            continue
+        # No gradient and a zero gradient are the same here: e.g. the VLM's last-layer queries only
+        # shape the prefix output, which the joint pass discards (zero) and the split pass detaches (none).
+        grad, expected = (p.grad if p.grad is not None else torch.zeros_like(p) for p in (param, base_params[name]))
+        torch.testing.assert_close(grad, expected, rtol=1e-4, atol=1e-7, msg=name)
+        compared += int(expected.abs().sum() > 0)
+    assert compared >= 4
 
 
 def test_a_trained_adapter_reads_the_force(case):
@@ -94,3 +118,49 @@ def test_lora_round_trips_through_its_checkpoint(case, tmp_path):
     # equal weights; PEFT's inference-mode path may round differently (seen: 2e-7 on pi0)
     torch.testing.assert_close(case.actions(reloaded, batch), expected, rtol=1e-5, atol=1e-6)
     assert not torch.allclose(case.actions(wrap_policy(case.make_policy(0), ACTIVE), batch), expected)  # LoRA mattered
+
+
+def test_lora_default_targets_name_modules_the_policy_has_and_merge_keeps_its_actions(case):
+    policy = wrap_policy(case.make_policy(0), ACTIVE)
+    targets = find_host(policy).default_lora_targets(policy)
+    names = [name for name, _ in policy.named_modules()]
+    if isinstance(targets, str):
+        matched = [name for name in names if re.fullmatch(targets, name)]
+        own = re.search(r"model\\\.\(([\w|]+)\)", targets)  # a LeRobot host's "model\.(a|b|...)" group
+        for projection in own.group(1).split("|") if own else ():
+            assert f"model.{projection}" in names, f"LoRA default target model.{projection} is not a module"
+    else:
+        matched = [name for name in names if any(name == t or name.endswith(f".{t}") for t in targets)]
+    assert len(matched) >= 2
+    model = apply_lora(policy, r=2)
+    with torch.no_grad():
+        for name, param in model.named_parameters():
+            if "lora_B" in name:
+                param.normal_(std=0.1)
+    batch = case.make_batch()
+    expected = case.actions(model, batch)
+    merged = merge_lora(model)
+    assert not any(".lora_" in name for name, _ in merged.named_parameters())
+    torch.testing.assert_close(case.actions(merged, batch), expected, rtol=1e-5, atol=1e-6)
+
+
+CHECKPOINT_CASES = sorted(name for name, make in CASES.items() if make().save is not None)
+
+
+@pytest.mark.parametrize("name", CHECKPOINT_CASES)
+def test_a_checkpoint_round_trips_and_a_missing_weight_is_refused(name, tmp_path):
+    case = CASES[name]()
+    policy = wrap_policy(case.make_policy(0), ACTIVE)
+    batch = case.make_batch()
+    case.save(policy, tmp_path)
+    reloaded = case.load(tmp_path)
+    assert torch.equal(case.actions(reloaded, batch), case.actions(policy, batch))
+    weights = load_file(tmp_path / "model.safetensors")
+    dropped = next(key for key in weights if ".force_adapter." not in key)
+    save_file({k: v for k, v in weights.items() if k != dropped}, tmp_path / "model.safetensors")
+    with pytest.raises(KeyError, match=rf"1 missing keys \['{re.escape(dropped)}'\]"):
+        case.load(tmp_path)
+
+
+def test_every_real_host_has_checkpoints():
+    assert {"lerobot_pi0", "lerobot_pi05"} <= set(CHECKPOINT_CASES)

@@ -5,8 +5,9 @@ registers the ``pi0_force`` and ``pi0_sized`` policy types and the processor ste
 ``pi0_force`` pipelines name (``lerobot-eval`` reloads them before it asks for the policy's code).
 """
 
+from force_adapter_lerobot.processor import ForceShapeProcessorStep
+
 from .configuration_pi0_force import PI0ForceConfig
-from .processor_pi0_force import ForceShapeProcessorStep
 from .sized_pi0 import SizedPI0Config
 
 __all__ = ["ForceShapeProcessorStep", "PI0ForceConfig", "SizedPI0Config"]

@@ -10,7 +10,8 @@ import numpy as np
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.pi0.processor_pi0 import make_pi0_pre_post_processors
-from lerobot_policy_pi0_force.sized_pi0 import TINY_SIZES, SizedPI0Config, SizedPI0Policy
+from force_adapter_lerobot.paligemma_backbone import TINY_SIZES
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
 from tokenizers import Tokenizer, models, pre_tokenizers
 from transformers import PreTrainedTokenizerFast
 

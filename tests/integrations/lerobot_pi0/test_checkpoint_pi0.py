@@ -10,7 +10,8 @@ from conftest import seeded
 from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.force_aware import ForceAwarePI0Policy
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from lerobot_policy_pi0_force.sized_pi0 import SIZE_FIELDS, SizedPI0Policy
+from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
 from safetensors.torch import load_file, save_file
 
 from force_adapter import ForceAdapterConfig, wrap_policy

@@ -20,7 +20,7 @@ from lerobot_env_forcesim.ft_sensor import ForceSimSensorConfig
 from lerobot_env_forcesim.robot import ForceSimRobotConfig
 from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from lerobot_policy_pi0_force.policy_server import allow_force_aware_policies, force_aware_policy_types
+from force_adapter_lerobot.policy_server import allow_force_aware_policies, force_aware_policy_types
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from lerobot_robot_ft import AXES, WithFTSensorConfig
 from offline_assets import TINY_PI0_SETTINGS, install_tokenizer

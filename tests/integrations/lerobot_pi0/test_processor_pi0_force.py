@@ -3,7 +3,8 @@
 import pytest
 import torch
 from lerobot.configs.types import NormalizationMode
-from lerobot_policy_pi0_force.processor_pi0_force import ForceShapeProcessorStep, make_pi0_force_pre_post_processors
+from force_adapter_lerobot.processor import ForceShapeProcessorStep
+from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from offline_assets import install_tokenizer
 from test_modeling_pi0_force import force_config
 

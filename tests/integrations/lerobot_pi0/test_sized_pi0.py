@@ -4,7 +4,8 @@ import pytest
 import torch
 from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PI0Pytorch
-from lerobot_policy_pi0_force.sized_pi0 import SIZE_FIELDS, SizedPI0Config, SizedPI0Pytorch, model_sizes
+from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS, model_sizes
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Pytorch
 
 from force_adapter import ConfigError
 
@@ -23,15 +24,15 @@ def test_model_sizes_reads_the_sizes_of_lerobots_pi0_and_of_a_sized_one():
         reference = PI0Pytorch(PI0Config(device="cpu"))
         tiny = SizedPI0Config.tiny(device="cpu", vision_depth=3, num_kv_heads=2)
         sized = SizedPI0Pytorch(tiny)
-    assert model_sizes(reference) == {name: getattr(SizedPI0Config(device="cpu"), name) for name in SIZE_FIELDS}
-    assert model_sizes(sized) == {name: getattr(tiny, name) for name in SIZE_FIELDS}
+    assert model_sizes(reference.paligemma_with_expert) == {name: getattr(SizedPI0Config(device="cpu"), name) for name in SIZE_FIELDS}
+    assert model_sizes(sized.paligemma_with_expert) == {name: getattr(tiny, name) for name in SIZE_FIELDS}
 
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
         ({"vlm_width": 0}, "vlm_width must be a positive int, got 0"),
-        ({"num_kv_heads": 3}, r"num_kv_heads must divide pi0's 8 heads, got 3"),
+        ({"num_kv_heads": 3}, r"num_kv_heads must divide the 8 attention heads, got 3"),
         ({"vision_width": 30, "vision_heads": 4}, r"vision_width \(30\) must be divisible by vision_heads \(4\)"),
         ({"image_resolution": (50, 50)}, r"image_resolution \(50, 50\) must be a multiple of vision_patch_size \(14\)"),
     ],

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from lerobot_policy_pi0_force.split_force import main, split_force
+from force_adapter_lerobot.convert_force_dataset import main, split_force
 from offline_assets import make_state_wrench_dataset
 
 

@@ -9,7 +9,7 @@ import pytest
 import torch
 from lerobot.processor import PolicyProcessorPipeline
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
-from lerobot_policy_pi0_force.tokenizer import build_tokenizer, main
+from force_adapter_lerobot.tokenizer import build_tokenizer, main
 from offline_assets import TASK, make_force_dataset
 from test_modeling_pi0_force import force_config
 from test_processor_pi0_force import STATS

@@ -1,9 +1,9 @@
-"""Strict loading of pi0 weights: every key must match, or the load fails naming the keys.
+"""Checkpoint files and strict loading: every key must match, or the load fails naming the keys.
 
-LeRobot's loader returns random weights when ``model.safetensors`` fails to load; a user who
-starts force fine-tuning from a pi0 checkpoint must instead learn at once that the checkpoint
-does not fit. The only keys allowed to be absent are the force adapter's, and only when the
-checkpoint is a plain pi0 (it has none of them): then the adapter keeps its fresh initialization.
+LeRobot's pi0/pi05 loaders return random weights when ``model.safetensors`` fails to load; a user
+who starts force fine-tuning from a base checkpoint must instead learn at once that it does not
+fit. The only keys allowed to be absent are the force adapter's, and only when the checkpoint is
+the base policy's (it has none of them): then the adapter keeps its fresh initialization.
 """
 
 from __future__ import annotations
@@ -11,15 +11,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from huggingface_hub import hf_hub_download
-from safetensors.torch import load_file
 from torch import Tensor, nn
 
-FORCE_CONFIG_FILE = "force_adapter.json"  # what a force-aware checkpoint holds besides pi0's files
+FORCE_CONFIG_FILE = "force_adapter.json"  # what a force-aware checkpoint holds besides its base policy's files
 PEFT_CONFIG_FILE = "adapter_config.json"  # what a LoRA checkpoint holds instead of model.safetensors
 _HUB_ARGS = ("revision", "cache_dir", "token", "local_files_only", "force_download", "proxies")
-_RENAMED = {"time_mlp_in.": "action_time_mlp_in.", "time_mlp_out.": "action_time_mlp_out."}  # openpi names
-_VLM_EMBEDDINGS = "model.paligemma_with_expert.paligemma.model.language_model.embed_tokens.weight"
-_VLM_HEAD = "model.paligemma_with_expert.paligemma.lm_head.weight"
 
 
 def hub_kwargs(kwargs: dict) -> dict:
@@ -47,20 +43,6 @@ def checkpoint_file(source: str | Path, filename: str, **kwargs) -> Path:
 def _looks_local(source: str) -> bool:
     """A path rather than a hub repo id (``namespace/name``)."""
     return source.startswith(("/", ".", "~")) or source.count("/") != 1
-
-
-def pi0_state_dict(path: Path) -> dict[str, Tensor]:
-    """A pi0 ``model.safetensors`` with keys in LeRobot's layout: an openpi-converted file (no
-    ``model.`` prefix, ``time_mlp_*`` names) is mapped onto it, a LeRobot file is kept as it is."""
-    state = load_file(str(path))
-    if any(key.startswith("model.") for key in state):
-        return state
-    state = {f"model.{key}": value for key, value in state.items()}
-    for old, new in _RENAMED.items():
-        state = {key.replace(f"model.{old}", f"model.{new}", 1): value for key, value in state.items()}
-    if _VLM_EMBEDDINGS not in state and _VLM_HEAD in state:  # openpi ties them and stores the head only
-        state[_VLM_EMBEDDINGS] = state[_VLM_HEAD]
-    return state
 
 
 def load_strict(

@@ -1,6 +1,8 @@
-"""pi0's prefix and suffix passes run apart, layer by layer, with the prefix keys/values explicit.
+"""pi0's and pi05's prefix and suffix passes run apart, layer by layer, with the prefix keys/values explicit.
 
-LeRobot's training pass runs VLM and action expert jointly, so the VLM's final output does not
+Both run LeRobot's PaliGemma-with-expert backbone (`lerobot.policies.pi_gemma` layers, the same
+module paths); pi05's expert also takes the time as adaRMS conditioning (``adarms_cond``). Their
+training pass runs VLM and action expert jointly, so the VLM's final output does not
 exist when the suffix is embedded. Running the prefix first and the suffix against its
 keys/values gives the same suffix output (the prefix never attends to the suffix) at the same
 cost, and exposes the VLM output to the force adapter.
@@ -20,10 +22,10 @@ from collections.abc import Callable
 import torch
 import torch.utils.checkpoint
 from lerobot.policies.common.vla_utils import make_att_2d_masks, prepare_attention_masks_4d
-from lerobot.policies.pi0.modeling_pi0 import PI0Pytorch
 from torch import Tensor, nn
 
 KeyValue = tuple[Tensor, Tensor]  # ([b, h, p, c], [b, h, p, c]) after rotary embedding
+PaliGemmaModel = nn.Module  # PI0Pytorch or PI05Pytorch: ``paligemma_with_expert`` and ``gradient_checkpointing_enabled``
 
 
 class _KeyValueTap:
@@ -50,14 +52,23 @@ def _prefix_layer(layer: nn.Module, hidden: Tensor, mask: Tensor, cos: Tensor, s
 
 
 def _suffix_layer(
-    layer: nn.Module, hidden: Tensor, mask: Tensor, cos: Tensor, sin: Tensor, key: Tensor, value: Tensor
+    layer: nn.Module,
+    hidden: Tensor,
+    mask: Tensor,
+    cos: Tensor,
+    sin: Tensor,
+    key: Tensor,
+    value: Tensor,
+    adarms_cond: Tensor | None,
 ) -> Tensor:
     tap = _KeyValueTap(prefix=(key, value))
-    return layer(hidden, attention_mask=mask, position_embeddings=(cos, sin), past_key_values=tap)
+    return layer(
+        hidden, attention_mask=mask, position_embeddings=(cos, sin), past_key_values=tap, adarms_cond=adarms_cond
+    )
 
 
-def _runner(model: PI0Pytorch) -> Callable:
-    """Calls a layer function under gradient checkpointing when pi0 has it on, as pi0 does."""
+def _runner(model: PaliGemmaModel) -> Callable:
+    """Calls a layer function under gradient checkpointing when the model has it on, as its joint pass does."""
     if model.gradient_checkpointing_enabled and model.training:
         return lambda fn, *args: torch.utils.checkpoint.checkpoint(
             fn, *args, use_reentrant=False, preserve_rng_state=False
@@ -65,14 +76,14 @@ def _runner(model: PI0Pytorch) -> Callable:
     return lambda fn, *args: fn(*args)
 
 
-def use_eager_attention(model: PI0Pytorch) -> None:
-    """Use the eager attention that pi0's own joint and cached passes use."""
+def use_eager_attention(model: PaliGemmaModel) -> None:
+    """Use the eager attention that the model's own joint and cached passes use."""
     pwe = model.paligemma_with_expert
     pwe.paligemma.model.language_model.config._attn_implementation = "eager"
     pwe.gemma_expert.model.config._attn_implementation = "eager"
 
 
-def run_prefix(model: PI0Pytorch, embs: Tensor, pad_masks: Tensor, att_masks: Tensor) -> tuple[Tensor, list[KeyValue]]:
+def run_prefix(model: PaliGemmaModel, embs: Tensor, pad_masks: Tensor, att_masks: Tensor) -> tuple[Tensor, list[KeyValue]]:
     """VLM over the prefix ``embs`` [b, p, d]: its final-norm output [b, p, d] and per-layer keys/values."""
     language_model = model.paligemma_with_expert.paligemma.model.language_model
     mask = prepare_attention_masks_4d(make_att_2d_masks(pad_masks, att_masks))
@@ -89,24 +100,26 @@ def run_prefix(model: PI0Pytorch, embs: Tensor, pad_masks: Tensor, att_masks: Te
 
 
 def run_suffix(
-    model: PI0Pytorch,
+    model: PaliGemmaModel,
     embs: Tensor,
     pad_masks: Tensor,
     att_masks: Tensor,
     prefix_pad_masks: Tensor,
     prefix_keys_values: list[KeyValue],
+    adarms_cond: Tensor | None = None,
 ) -> Tensor:
-    """Action expert over the suffix ``embs`` [b, s, D], attending to the prefix keys/values."""
+    """Action expert over the suffix ``embs`` [b, s, D], attending to the prefix keys/values;
+    ``adarms_cond`` [b, D] conditions its norms (pi05's time), None for plain norms (pi0)."""
     expert = model.paligemma_with_expert.gemma_expert.model
     batch, suffix_len = pad_masks.shape
     prefix_mask = prefix_pad_masks[:, None, :].expand(batch, suffix_len, prefix_pad_masks.shape[1])
     mask = prepare_attention_masks_4d(torch.cat([prefix_mask, make_att_2d_masks(pad_masks, att_masks)], dim=2))
     positions = prefix_pad_masks.sum(dim=-1, keepdim=True) + torch.cumsum(pad_masks, dim=1) - 1
     hidden = embs.to(expert.layers[0].self_attn.q_proj.weight.dtype)
-    # pi0's joint pass applies the VLM's rotary embedding to both streams; do the same.
+    # The joint pass applies the VLM's rotary embedding to both streams; do the same.
     cos, sin = model.paligemma_with_expert.paligemma.model.language_model.rotary_emb(hidden, positions)
     run = _runner(model)
     for layer, (key, value) in zip(expert.layers, prefix_keys_values, strict=True):
-        hidden = run(_suffix_layer, layer, hidden, mask, cos, sin, key, value)
-    output, _ = expert.norm(hidden)
+        hidden = run(_suffix_layer, layer, hidden, mask, cos, sin, key, value, adarms_cond)
+    output, _ = expert.norm(hidden, adarms_cond)
     return output

@@ -1,0 +1,90 @@
+"""`ForceConfigMixin`: what every force-aware policy type's config adds to its base policy's config.
+
+Every `ForceAdapterConfig` option is a nested field, so on the command line it is
+``--policy.force_adapter.<name>=...``. The force feature is typed ``FeatureType.ENV``: LeRobot's
+normalizer picks a mode per feature type, and every processor pipeline LeRobot builds or reloads
+(ours, a base checkpoint's on ``lerobot-train --policy.pretrained_path``, a resumed run's) takes its
+features and modes from the config, so mapping ENV to ``force_normalization`` is what normalizes the
+force on every path. The base policies read only the state and images, so the type changes nothing
+else. A host's config is ``class <Host>ForceConfig(ForceConfigMixin, <sized base config>)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
+from torch import nn
+
+from force_adapter import ForceAdapterConfig
+
+PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"  # what pi0's and pi05's own processors use
+
+
+@dataclass
+class ForceConfigMixin:
+    """The force adapter's fields and checks; placed before the base config in the bases."""
+
+    force_adapter: ForceAdapterConfig = field(default_factory=ForceAdapterConfig)
+    # How the processors normalize the force with the dataset's statistics.
+    force_normalization: NormalizationMode = NormalizationMode.MEAN_STD
+    # The prompt's tokenizer: a hub id or a local folder (force-adapter-build-tokenizer makes one offline).
+    tokenizer: str = PALIGEMMA_TOKENIZER
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if isinstance(self.force_adapter, dict):
+            self.force_adapter = ForceAdapterConfig.from_dict(self.force_adapter)
+        self.force_normalization = NormalizationMode(self.force_normalization)
+        if Path(self.tokenizer).is_dir():  # saved processors must find it from any working directory
+            self.tokenizer = str(Path(self.tokenizer).resolve())
+        self.normalization_mapping = {**self.normalization_mapping, FeatureType.ENV.value: self.force_normalization}
+
+    @staticmethod
+    def model_sizes(model: nn.Module) -> dict[str, Any]:
+        """The config's size fields read from a built base model (for `of_wrapped`)."""
+        raise NotImplementedError
+
+    @classmethod
+    def of_wrapped(cls, policy: nn.Module, adapter: ForceAdapterConfig) -> ForceConfigMixin:
+        """The config equal to a `wrap_policy`'d base policy: its config's fields, its model's sizes,
+        its adapter and (if its features lack it) the force feature, so that a checkpoint of it
+        loads as this force-aware type everywhere, ``lerobot-eval`` included."""
+        base = policy.config
+        names = {f.name for f in fields(cls) if f.init} & {f.name for f in fields(base) if f.init}
+        values = {name: getattr(base, name) for name in names} | cls.model_sizes(policy.model)
+        values["input_features"] = dict(base.input_features)
+        if adapter.reads_force:
+            force = PolicyFeature(type=FeatureType.ENV, shape=(adapter.force_dim,))
+            values["input_features"].setdefault(adapter.force_key, force)
+        mode = base.normalization_mapping.get(FeatureType.ENV.value, NormalizationMode.MEAN_STD)
+        return cls(**values | {"force_adapter": adapter, "force_normalization": mode})
+
+    @property
+    def force_key(self) -> str:
+        return self.force_adapter.force_key
+
+    def validate_features(self) -> None:
+        """The base's checks, plus: the force feature exists, has ``force_dim`` values, and is typed ENV.
+
+        With ``fusion='none'`` the force is optional (the policy never reads it).
+        """
+        super().validate_features()
+        key, dim = self.force_key, self.force_adapter.force_dim
+        feature = self.input_features.get(key)
+        if feature is None and not self.force_adapter.reads_force:
+            return
+        if feature is None:
+            raise ValueError(
+                f"{self.type} reads the force from {key!r}, but the input features (from the dataset or env) are "
+                f"{sorted(self.input_features)}; record the wrench as {key!r}, convert a dataset that keeps it in "
+                "the state with force-adapter-split-force, or set --policy.force_adapter.force_key"
+            )
+        if tuple(feature.shape) != (dim,):
+            raise ValueError(
+                f"feature {key!r} must have shape ({dim},) (force_adapter.force_dim), got {tuple(feature.shape)}"
+            )
+        if feature.type is not FeatureType.ENV:
+            self.input_features[key] = PolicyFeature(type=FeatureType.ENV, shape=feature.shape)

@@ -1,0 +1,172 @@
+"""The mixins a host's force-aware classes are made of: the model's guidance, the policy's force.
+
+A host's `LeRobotHost.attach` turns a policy (or a subclass) into ``ForceAware<Policy>`` and its
+inner model into ``ForceAware<Model>``, both subclasses made once per base class, so the wrapped
+policy is still an instance of its class and keeps its API. The policy reads and validates the
+force from the batch and hands it to the model for one call; the model runs
+
+    prefix (VLM, once) -> FVLMoE(VLM output, force) -> suffix (expert) + guidance,
+
+where at inference the prefix and FVLMoE run once per action chunk and the guidance is reused at
+every denoising step. What is generic lives here; a host adds its model's ``forward`` /
+``sample_actions`` and its policy's batch handling.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import ClassVar
+
+import torch
+from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.factory import get_policy_class
+from lerobot.utils.constants import OBS_LANGUAGE_TOKENS
+from safetensors.torch import load_file
+from torch import Tensor
+
+from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
+from force_adapter.force_input import get_force
+
+from .weights import FORCE_CONFIG_FILE, checkpoint_file, hub_kwargs, load_strict
+
+ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
+
+
+class ForceAwareModel:
+    """Mixin for a policy's inner model: the force for one call, FVLMoE's guidance and its injection."""
+
+    force_adapter_config: ForceAdapterConfig
+    _force: Tensor | None = None
+    last_adapter_output: FVLMoEOutput | None = None
+
+    @contextlib.contextmanager
+    def force_input(self, force: Tensor) -> Iterator[None]:
+        """Make ``force`` [b, f] the force reading for the calls inside the block."""
+        self._force = force
+        try:
+            yield
+        finally:
+            self._force = None
+
+    def _take_force(self) -> Tensor:
+        if self._force is None:
+            raise RuntimeError(
+                f"the force-aware model {type(self).__name__} was called without a force reading; call the policy "
+                f"(forward / predict_action_chunk / select_action), which reads batch[{self.force_adapter_config.force_key!r}]"
+            )
+        return self._force
+
+    def _guidance(self, prefix_out: Tensor, prefix_pad_masks: Tensor, force: Tensor) -> Tensor:
+        """FVLMoE's H guidance tokens [b, H, D] from the VLM output [b, p, d] and the force [b, f]."""
+        if not self.force_adapter_config.vlm_gradient:
+            prefix_out = prefix_out.detach()
+        out = getattr(self, ADAPTER_ATTR)(prefix_out, prefix_pad_masks, force)
+        self.last_adapter_output = out
+        return out.guidance
+
+    def _guided_suffix(self, embs: Tensor, guidance: Tensor) -> Tensor:
+        """The suffix embeddings [b, s, D] with the guidance added to their last H tokens (paper)."""
+        if self.force_adapter_config.injection != "suffix_embeddings":
+            return embs
+        horizon = guidance.shape[1]
+        tail = embs[:, -horizon:] + guidance.to(embs.dtype)
+        return torch.cat([embs[:, :-horizon], tail], dim=1)
+
+    def _guided_output(self, out: Tensor, guidance: Tensor) -> Tensor:
+        """The expert's last H outputs [b, H, D] with the guidance added (the released code)."""
+        if self.force_adapter_config.injection != "expert_output":
+            return out
+        return out + guidance.to(out.dtype)
+
+
+class ForceAwarePolicy:
+    """Mixin for a policy: reads ``batch[force_key]``, passes it to the model, reports the router losses.
+
+    Made by `wrap_policy` (or a registered type's constructor), never constructed directly. A host
+    sets ``config_class_of_wrapped`` (its registered config) and ``saved_as_registered`` (the base
+    classes whose wrapped instances are saved with that config).
+    """
+
+    force_adapter_config: ForceAdapterConfig
+    force_base_class: type  # the class that was wrapped
+    config_class_of_wrapped: ClassVar[type]
+    saved_as_registered: ClassVar[tuple[type, ...]] = ()
+
+    def __init__(self, *args, **kwargs) -> None:
+        raise TypeError(
+            "force-aware policies are made by force_adapter.wrap_policy(policy, config) "
+            "or loaded with from_pretrained, not constructed directly"
+        )
+
+    def _force(self, batch: dict[str, Tensor]) -> Tensor:
+        cfg = self.force_adapter_config
+        device = next(self.parameters()).device
+        return get_force(batch, cfg.force_key, cfg.force_dim, batch[OBS_LANGUAGE_TOKENS].shape[0], device)
+
+    def _model_force(self, batch: dict[str, Tensor]) -> contextlib.AbstractContextManager:
+        """The model's force for one call: only FVLMoE's model takes it (``none`` ignores the force)."""
+        if self.force_adapter_config.fusion != "fvlmoe":
+            return contextlib.nullcontext()
+        return self.model.force_input(self._force(batch))
+
+    def forward(self, batch: dict[str, Tensor], *args, **kwargs) -> tuple[Tensor, dict]:
+        """The base policy's training loss, plus FVLMoE's router losses when they are weighted."""
+        with self._model_force(batch):
+            loss, info = super().forward(batch, *args, **kwargs)
+        cfg = self.force_adapter_config
+        if cfg.fusion == "fvlmoe" and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
+            out = self.model.last_adapter_output
+            loss = loss + out.aux_loss
+            info["action_loss"] = info["loss"]
+            info["loss"] = loss.mean().item()
+            info["force_adapter/load_balance_loss"] = out.load_balance_loss.item()
+            info["force_adapter/router_z_loss"] = out.router_z_loss.item()
+        return loss, info
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """The base policy's action chunk; refused if it is not finite (an absurd force reading
+        overflows the adapter)."""
+        with self._model_force(batch):
+            actions = super().predict_action_chunk(batch, **kwargs)
+        self._check_finite(actions, batch)
+        return actions
+
+    def _check_finite(self, actions: Tensor, batch: dict[str, Tensor]) -> None:
+        if not bool(torch.isfinite(actions).all()):
+            force = batch.get(self.force_adapter_config.force_key)
+            largest = f"; the largest |force| value is {force.abs().max().item():.3g}" if isinstance(force, Tensor) else ""
+            raise ValueError(f"the predicted actions are not finite{largest}: check the force reading and its normalization")
+
+    def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
+        """The base policy's files plus ``force_adapter.json``; a wrapped base policy is saved with its
+        equal registered config, so that ``lerobot-eval --policy.path`` loads it force-aware."""
+        super()._save_pretrained(save_directory, state_dict)
+        registered = self.config_class_of_wrapped
+        if not isinstance(self.config, registered) and self.force_base_class in self.saved_as_registered:
+            registered.of_wrapped(self, self.force_adapter_config)._save_pretrained(Path(save_directory))
+        (Path(save_directory) / FORCE_CONFIG_FILE).write_text(self.force_adapter_config.to_json())
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path: str | Path, *, config: PreTrainedConfig | None = None, **kwargs):
+        """Rebuild the base policy, wrap it with the saved adapter config and load every weight strictly.
+
+        The way to load a checkpoint saved from a `wrap_policy`'d policy, in any process:
+        ``ForceAware<Host>Policy.from_pretrained(path)`` rebuilds the policy class its config names
+        (the registered force-aware type for a wrapped base policy; a wrapped class's own
+        ``from_pretrained`` rebuilds its base class). Unlike LeRobot's loaders, a missing or
+        unexpected key is an error, never random weights.
+        """
+        source = str(pretrained_name_or_path)
+        weights_file = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
+        config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
+        adapter_config = ForceAdapterConfig.from_json(checkpoint_file(source, FORCE_CONFIG_FILE, **kwargs).read_text())
+        base = getattr(cls, "force_base_class", None) or get_policy_class(config.type)
+        if issubclass(base, ForceAwarePolicy):  # a registered type, which attaches the adapter itself
+            return base.from_pretrained(source, config=config, **kwargs)
+        policy = wrap_policy(base(config), adapter_config)
+        load_strict(policy, load_file(str(weights_file)), source)
+        return policy.to(config.device).eval()

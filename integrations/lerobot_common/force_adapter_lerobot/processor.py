@@ -1,0 +1,130 @@
+"""The force's processor step and statistics check, for every force-aware policy type's pipelines.
+
+Each type's factory runs its base policy's pipeline with `ForceShapeProcessorStep` after the
+batching step (LeRobot's batching step leaves ``observation.force`` unbatched) and checks with
+`check_force_stats` that the dataset's statistics can normalize the force.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+from lerobot.configs.types import NormalizationMode
+from lerobot.processor import ObservationProcessorStep, ProcessorStepRegistry
+from lerobot.utils.constants import OBS_STATE
+
+logger = logging.getLogger(__name__)
+REQUIRED_STATS = {
+    NormalizationMode.MEAN_STD: ("mean", "std"),
+    NormalizationMode.MIN_MAX: ("min", "max"),
+    NormalizationMode.QUANTILES: ("q01", "q99"),
+    NormalizationMode.QUANTILE10: ("q10", "q90"),
+    NormalizationMode.IDENTITY: (),
+}
+
+
+@ProcessorStepRegistry.register(name="force_shape_check")
+@dataclass
+class ForceShapeProcessorStep(ObservationProcessorStep):
+    """The force reading as the policy needs it, before the normalizer sees it.
+
+    - An unbatched reading is batched ([dim] -> [1, dim], which LeRobot's batching step leaves alone);
+      any other shape than [B, dim] is refused with a message naming the key.
+    - Without a force key, a state of exactly ``state_dim + dim`` values is the robot's state with
+      the wrench after it: what LeRobot's robot paths (``lerobot-record``, the async policy server)
+      make of `lerobot_robot_ft.WithFTSensor`'s observation, which they fold into one state vector.
+      The last ``dim`` values become the force. (``state_dim`` None: checkpoints saved before it.)
+    """
+
+    key: str = "observation.force"
+    dim: int = 6
+    state_dim: int | None = None
+    _said_split: bool = field(default=False, init=False, repr=False)
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        force = observation.get(self.key)
+        state = observation.get(OBS_STATE)
+        folded = self.state_dim is not None and isinstance(state, torch.Tensor)
+        if force is None and folded and state.shape[-1] == self.state_dim + self.dim:
+            if not self._said_split:
+                logger.warning(
+                    f"no {self.key!r} came and {OBS_STATE!r} has {state.shape[-1]} values, the policy's "
+                    f"{self.state_dim} plus {self.dim}: taking its last {self.dim} as the force (how LeRobot's robot "
+                    "paths pass lerobot_robot_ft.WithFTSensor's wrench)"
+                )
+                self._said_split = True
+            return {**observation, OBS_STATE: state[..., : self.state_dim], self.key: state[..., self.state_dim :]}
+        if not isinstance(force, torch.Tensor):
+            return observation  # absent (fusion none) or not yet a tensor: the policy checks it
+        if force.shape == (self.dim,):
+            return {**observation, self.key: force.unsqueeze(0)}
+        if force.ndim != 2 or force.shape[1] != self.dim:
+            raise ValueError(f"observation {self.key!r} must have shape [{self.dim}] or [B, {self.dim}], got {list(force.shape)}")
+        return observation
+
+    def get_config(self) -> dict[str, Any]:
+        return {"key": self.key, "dim": self.dim, "state_dim": self.state_dim}
+
+    def transform_features(self, features):
+        return features
+
+
+@ProcessorStepRegistry.register(name="force_into_state")
+@dataclass
+class ForceIntoStateProcessorStep(ObservationProcessorStep):
+    """The (normalized) force appended to the (normalized) state: [B, s] + [B, f] -> [B, s + f].
+
+    ``state_concat`` for a policy that reads its state only through a later processor step (pi05
+    digitizes it into the prompt), so the force goes where the state goes. A missing force is an error.
+    """
+
+    key: str = "observation.force"
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        if self.key not in observation:
+            raise KeyError(f"fusion='state_concat' appends {self.key!r} to the state, but the observation has only {sorted(observation)}")
+        state, force = observation[OBS_STATE], observation[self.key]
+        if state.shape[:-1] != force.shape[:-1]:
+            raise ValueError(f"{OBS_STATE!r} {list(state.shape)} and {self.key!r} {list(force.shape)} differ in their batch shape")
+        return {**observation, OBS_STATE: torch.cat([state, force.to(state.dtype)], dim=-1)}
+
+    def get_config(self) -> dict[str, Any]:
+        return {"key": self.key}
+
+    def transform_features(self, features):
+        return features
+
+
+def check_force_stats(stats: dict[str, dict[str, Any]], key: str, mode: NormalizationMode, dim: int) -> None:
+    """Raise unless ``stats[key]`` has the statistics ``mode`` needs, each of ``dim`` values."""
+    if key not in stats:
+        raise KeyError(f"dataset statistics have no entry for the force key {key!r}; they cover {sorted(stats)}")
+    for name in REQUIRED_STATS[mode]:
+        if name not in stats[key]:
+            raise KeyError(
+                f"force normalization {mode.value} needs stats[{key!r}][{name!r}]; it has {sorted(stats[key])}"
+            )
+        values = torch.as_tensor(stats[key][name])
+        if values.numel() != dim:
+            raise ValueError(f"stats[{key!r}][{name!r}] must have {dim} values, got {values.numel()}")
+        if not bool(torch.isfinite(values).all()):
+            raise ValueError(
+                f"dataset statistic stats[{key!r}][{name!r}] is not finite ({values.tolist()}): a recorded force "
+                "frame holds NaN or inf; fix or drop it and recompute the dataset's statistics"
+            )
+
+
+def force_shape_step(config: Any, dataset_stats: dict[str, dict[str, Any]] | None) -> ForceShapeProcessorStep:
+    """Check a force-aware ``config``'s features and the force's statistics, and return the
+    `ForceShapeProcessorStep` its pipeline runs right after the batching step."""
+    config.validate_features()
+    adapter = config.force_adapter
+    if dataset_stats is not None and adapter.reads_force:
+        check_force_stats(dataset_stats, adapter.force_key, config.force_normalization, adapter.force_dim)
+    state = config.robot_state_feature
+    return ForceShapeProcessorStep(
+        key=adapter.force_key, dim=adapter.force_dim, state_dim=state.shape[0] if state else None
+    )

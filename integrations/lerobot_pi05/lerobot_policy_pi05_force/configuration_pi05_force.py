@@ -1,0 +1,32 @@
+"""`PI05ForceConfig`, registered as ``pi05_force``: pi05 at any size plus a force adapter.
+
+The adapter's fields and the force's ENV typing are `ForceConfigMixin`'s; the model sizes are
+`SizedPI05Config`'s (defaults: the full pi05, so ``--policy.pretrained_path`` can point at a pi05
+checkpoint). The force is normalized with quantiles by default, as pi05 normalizes its state: with
+``fusion='state_concat'`` it is digitized into the prompt's 256 bins over [-1, 1] like the state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.configs import PreTrainedConfig
+from lerobot.configs.types import NormalizationMode
+from torch import nn
+
+from force_adapter_lerobot.configuration import ForceConfigMixin
+from force_adapter_lerobot.paligemma_backbone import model_sizes
+
+from .sized_pi05 import SizedPI05Config
+
+
+@PreTrainedConfig.register_subclass("pi05_force")
+@dataclass
+class PI05ForceConfig(ForceConfigMixin, SizedPI05Config):
+    """pi05 (`SizedPI05Config`) with ForceVLA's force adapter."""
+
+    force_normalization: NormalizationMode = NormalizationMode.QUANTILES
+
+    @staticmethod
+    def model_sizes(model: nn.Module) -> dict[str, int]:
+        return model_sizes(model.paligemma_with_expert)

@@ -1,0 +1,78 @@
+"""The force-aware pi05 classes that `wrap_policy` swaps in: the split pass with FVLMoE guidance.
+
+`PI05Host.attach` turns a `PI05Policy` (or a subclass) into ``ForceAware<Policy>`` and its
+`PI05Pytorch` into ``ForceAware<Model>`` (`force_adapter_lerobot.force_aware` has the generic part).
+pi05-specific: the suffix is exactly the H action tokens, and the time enters the expert as its
+norms' adaRMS condition, never as a token; pi05 has no state input in the model (its processor
+writes the state into the prompt), so the policy only hands the force to FVLMoE.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from lerobot.policies.common.flow_matching import euler_integrate
+from lerobot.policies.pi05.modeling_pi05 import PI05Policy, PI05Pytorch
+from torch import Tensor
+
+from force_adapter_lerobot.force_aware import ForceAwareModel, ForceAwarePolicy
+from force_adapter_lerobot.paligemma_split_pass import KeyValue, run_prefix, run_suffix
+
+from .configuration_pi05_force import PI05ForceConfig
+from .sized_pi05 import SizedPI05Policy
+
+
+class ForceAwarePI05Model(ForceAwareModel, PI05Pytorch):
+    """pi05's model with the split pass; the force comes from `ForceAwarePI05Policy` per call."""
+
+    def _velocity(
+        self, x_t: Tensor, time: Tensor, prefix_pad_masks: Tensor, prefix_keys_values: list[KeyValue], guidance: Tensor
+    ) -> Tensor:
+        """The expert's velocity [b, H, A] for the noisy actions ``x_t``, with guidance injected."""
+        embs, pad_masks, att_masks, adarms_cond = self.embed_suffix(x_t, time)
+        embs = self._guided_suffix(embs, guidance)
+        out = run_suffix(self, embs, pad_masks, att_masks, prefix_pad_masks, prefix_keys_values, adarms_cond)
+        out = self._guided_output(out[:, -self.config.chunk_size :], guidance)
+        return self._apply_checkpoint(self.action_out_proj, out.to(torch.float32))
+
+    def _prefix_guidance(self, images, img_masks, tokens, masks) -> tuple[Tensor, list[KeyValue], Tensor]:
+        """The prefix's pad mask, its keys/values, and FVLMoE's guidance from its output and the force."""
+        force = self._take_force()
+        embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, tokens, masks)
+        prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
+        return pad_masks, keys_values, self._guidance(prefix_out, pad_masks, force)
+
+    def forward(self, images, img_masks, tokens, masks, actions, noise, time) -> Tensor:
+        """Training loss per element [b, H, A], as `PI05Pytorch.forward`, through the split pass."""
+        time_expanded = time[:, None, None]
+        x_t = time_expanded * noise + (1 - time_expanded) * actions
+        u_t = noise - actions
+        pad_masks, keys_values, guidance = self._prefix_guidance(images, img_masks, tokens, masks)
+        v_t = self._velocity(x_t, time, pad_masks, keys_values, guidance)
+        return F.mse_loss(u_t, v_t, reduction="none")
+
+    @torch.no_grad()
+    def sample_actions(self, images, img_masks, tokens, masks, noise=None, num_steps=None, **kwargs) -> Tensor:
+        """Denoise an action chunk as `PI05Pytorch.sample_actions`; FVLMoE runs once per chunk."""
+        num_steps = num_steps or self.config.num_inference_steps
+        if noise is None:
+            shape = (tokens.shape[0], self.config.chunk_size, self.config.max_action_dim)
+            noise = self.sample_noise(shape, tokens.device)
+        pad_masks, keys_values, guidance = self._prefix_guidance(images, img_masks, tokens, masks)
+        return euler_integrate(
+            lambda x_t, time: self._velocity(x_t, time, pad_masks, keys_values, guidance),
+            noise,
+            num_steps,
+            rtc_processor=self.rtc_processor,
+            rtc_enabled=self._rtc_enabled(),
+            inference_delay=kwargs.get("inference_delay"),
+            prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
+            execution_horizon=kwargs.get("execution_horizon"),
+        )
+
+
+class ForceAwarePI05Policy(ForceAwarePolicy, PI05Policy):
+    """A `PI05Policy` that reads ``batch[force_key]``; made by `wrap_policy`, not constructed directly."""
+
+    config_class_of_wrapped = PI05ForceConfig
+    saved_as_registered = (PI05Policy, SizedPI05Policy)

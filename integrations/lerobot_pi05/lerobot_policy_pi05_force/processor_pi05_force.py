@@ -1,0 +1,59 @@
+"""`make_pi05_force_pre_post_processors`: pi05's processors, with the force normalized too.
+
+pi05's pipeline normalizes before it writes the state into the prompt; `PI05ForceConfig` types the
+force ``ENV`` and maps that type to ``force_normalization`` (quantiles by default, as the state), so
+the same normalizer step normalizes the force. With ``fusion='state_concat'`` the normalized force
+is appended to the state right before the prompt step, which digitizes both into the prompt.
+The prompt is tokenized with ``config.tokenizer`` (PaliGemma's by default; a local folder works offline).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from lerobot.policies.pi05.processor_pi05 import Pi05PrepareStateTokenizerProcessorStep
+from lerobot.processor import (
+    AbsoluteActionsProcessorStep,
+    PolicyAction,
+    PolicyProcessorPipeline,
+    RelativeActionsProcessorStep,
+    TokenizerProcessorStep,
+    make_default_policy_processor_steps,
+    make_policy_processor_pipelines,
+)
+
+from force_adapter_lerobot.processor import ForceIntoStateProcessorStep, force_shape_step
+
+from .configuration_pi05_force import PI05ForceConfig
+
+
+def make_pi05_force_pre_post_processors(
+    config: PI05ForceConfig,
+    dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
+) -> tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
+    PolicyProcessorPipeline[PolicyAction, PolicyAction],
+]:
+    """pi05's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
+    force = force_shape_step(config, dataset_stats)
+    steps = make_default_policy_processor_steps(config, dataset_stats)
+    relative = RelativeActionsProcessorStep(
+        enabled=config.use_relative_actions,
+        exclude_joints=config.relative_exclude_joints,
+        action_names=config.action_feature_names,
+    )
+    into_state = [ForceIntoStateProcessorStep(key=config.force_key)] if config.force_adapter.fusion == "state_concat" else []
+    tokenizer = TokenizerProcessorStep(
+        tokenizer_name=config.tokenizer,
+        max_length=config.tokenizer_max_length,
+        padding_side="right",
+        padding="max_length",
+    )
+    return make_policy_processor_pipelines(
+        input_steps=[steps.rename_observations, steps.add_batch_dim, force, relative, steps.normalize, *into_state,
+                     Pi05PrepareStateTokenizerProcessorStep(max_state_dim=config.max_state_dim), tokenizer,
+                     steps.to_device],
+        output_steps=[steps.unnormalize, AbsoluteActionsProcessorStep(enabled=config.use_relative_actions,
+                      relative_step=relative), steps.to_cpu],
+    )  # fmt: skip
