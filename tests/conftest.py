@@ -1,10 +1,15 @@
 import os
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
-# Offline by construction: nothing may come from the hub. The PaliGemma tokenizer pi0's processors
-# ask for is built locally into this cache (tests/integrations/lerobot_pi0/offline_assets.py).
+# The tests' shared helpers (tests/helpers: offline assets, the CLI runner, a test env) import by name.
+HELPERS = Path(__file__).parent / "helpers"
+sys.path.insert(0, str(HELPERS))
+
+# Offline by construction: nothing may come from the hub. The PaliGemma tokenizer pi0's and pi05's
+# processors ask for is built locally into this cache (tests/helpers/offline_assets.py).
 os.environ["HF_HUB_OFFLINE"] = "1"
 os.environ.setdefault("HF_HUB_CACHE", tempfile.mkdtemp(prefix="force-adapter-hub-"))
 os.environ.setdefault("HF_LEROBOT_HOME", tempfile.mkdtemp(prefix="force-adapter-lerobot-"))

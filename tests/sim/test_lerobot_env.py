@@ -5,22 +5,17 @@ steps with ``lerobot-train``, and evaluates that checkpoint with ``lerobot-eval`
 """
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import draccus
+import pytest
 from lerobot.envs.factory import make_env
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.sensor import SensorModel
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "integrations" / "lerobot_pi0"))
+from cli import BIN, run
 from offline_assets import cli_size_args, install_tokenizer
-
-BIN = Path(sys.executable).parent
 
 
 def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
@@ -50,23 +45,18 @@ def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
         env.close()
 
 
-def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path):
+@pytest.mark.parametrize("policy_type", ["pi0_force", "pi05_force"])
+def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, policy_type):
     install_tokenizer()
     record("press_pump", 2, tmp_path / "data", seed=0, image_size=64, progress=False)
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-
-    def run(args):
-        done = subprocess.run(args, check=False, env=env, capture_output=True, text=True, timeout=600, cwd=tmp_path)
-        assert done.returncode == 0, (done.stdout + done.stderr)[-4000:]
-        return done.stdout + done.stderr
-
-    run([str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args(), "--policy.push_to_hub=false",
+    run([str(BIN / "lerobot-train"), f"--policy.type={policy_type}", *cli_size_args(), "--policy.push_to_hub=false",
          "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={tmp_path / 'data'}", "--batch_size=2",
-         "--steps=2", "--save_freq=2", "--num_workers=0", "--wandb.enable=false", f"--output_dir={tmp_path / 'train'}"])  # fmt: skip
+         "--steps=2", "--save_freq=2", "--num_workers=0", "--wandb.enable=false", f"--output_dir={tmp_path / 'train'}"],
+        tmp_path)  # fmt: skip
     checkpoint = tmp_path / "train" / "checkpoints" / "000002" / "pretrained_model"
     run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=forcesim", "--env.task=press_pump",
          "--env.image_size=64", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
-         f"--output_dir={tmp_path / 'eval'}"])  # fmt: skip
+         f"--output_dir={tmp_path / 'eval'}"], tmp_path)  # fmt: skip
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1 and info["overall"]["pc_success"] in (0.0, 100.0)
     videos = list((tmp_path / "eval" / "videos").rglob("*.mp4"))

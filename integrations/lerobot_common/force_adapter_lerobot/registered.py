@@ -9,6 +9,8 @@ resumed run continues exactly. A host's type is
 
 from __future__ import annotations
 
+import json
+import logging
 from pathlib import Path
 from typing import ClassVar
 
@@ -26,6 +28,8 @@ from .host import LeRobotHost
 from .training_rng import RNG_ATTR, TrainingRNG
 from .weights import checkpoint_file, hub_kwargs, load_strict
 
+logger = logging.getLogger(__name__)
+
 
 class RegisteredForcePolicy:
     """Mixin for a registered type; subclasses set ``config_class``, ``name``, ``force_base_class``,
@@ -33,6 +37,7 @@ class RegisteredForcePolicy:
 
     host: ClassVar[LeRobotHost]
     base_type: ClassVar[str]
+    loaded_from: str | None = None  # the checkpoint `from_pretrained` read
 
     def __init__(self, config: PreTrainedConfig, **kwargs) -> None:
         if not isinstance(config, self.config_class):
@@ -58,7 +63,10 @@ class RegisteredForcePolicy:
 
         ``config`` (what ``lerobot-train --policy.type=<type> --policy.pretrained_path=...`` passes)
         defaults to the checkpoint's own. Any missing or unexpected key, other than all of the
-        adapter's missing from a base checkpoint, raises KeyError.
+        adapter's missing from a base checkpoint, raises KeyError. Starting from a base checkpoint
+        clears ``config.pretrained_path``: lerobot-train reads it next to load that checkpoint's
+        processors, which do not process the force; cleared, it builds this type's from the dataset
+        (the base checkpoint's statistics would be replaced by the dataset's anyway).
         """
         source = str(pretrained_name_or_path)
         weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
@@ -70,8 +78,14 @@ class RegisteredForcePolicy:
                 f"(or pass config={cls.config_class.__name__}(...))"
             )
         policy = cls(config)
+        if _checkpoint_type(source, kwargs) != cls.name and config.pretrained_path is not None:
+            # lerobot-train would next reuse the base checkpoint's saved processors, which know
+            # nothing of the force (no force step; pi05's prompt without it): have it build ours.
+            logger.info(f"{cls.name} from a {cls.base_type} checkpoint: its processors are built for {cls.name}")
+            config.pretrained_path = None
         state = policy.base_state_dict(weights)
         load_strict(policy, state, source, optional_prefixes=(f"model.{ADAPTER_ATTR}.", f"{RNG_ATTR}."))
+        policy.loaded_from = source
         return policy.to(config.device).eval()
 
     @classmethod
@@ -91,6 +105,12 @@ class RegisteredForcePolicy:
             "modules_to_save": self.host.full_training_modules(self),
         }
 
+    def _validate_peft_config(self, peft_config) -> None:
+        """LeRobot's check that LoRA fine-tunes a checkpoint, which `loaded_from` answers when
+        ``config.pretrained_path`` was cleared (see `from_pretrained`)."""
+        if self.loaded_from is None:
+            super()._validate_peft_config(peft_config)
+
     def wrap_with_peft(self, peft_config=None, peft_cli_overrides: dict | None = None):
         """LeRobot's PEFT wrapping, with the adapter's modules always trained in full and saved.
 
@@ -102,3 +122,8 @@ class RegisteredForcePolicy:
         given = overrides.get("full_training_modules") or []
         overrides["full_training_modules"] = with_required(self.host.full_training_modules(self), given)
         return super().wrap_with_peft(peft_config=peft_config, peft_cli_overrides=overrides)
+
+
+def _checkpoint_type(source: str, kwargs: dict) -> str:
+    """The policy type a checkpoint's ``config.json`` names."""
+    return json.loads(checkpoint_file(source, "config.json", **kwargs).read_text())["type"]

@@ -32,6 +32,8 @@ class PI05ForcePolicy(RegisteredForcePolicy, ForceAwarePI05Policy, SizedPI05Poli
 
     def base_state_dict(self, path: Path) -> dict[str, Tensor]:
         """pi05's weights as `PI05Policy.from_pretrained` maps them (its key fix-ups, then the
-        ``model.`` prefix), without its fallback to random weights."""
+        ``model.`` prefix for a file without it: openpi's), without its fallback to random weights."""
         fixed = self._fix_pytorch_state_dict_keys(load_file(str(path)), self.config)
-        return {key if key.startswith("model.") else f"model.{key}": value for key, value in fixed.items()}
+        if any(key.startswith("model.") for key in fixed):  # LeRobot's layout (ours: training_rng.* too)
+            return fixed
+        return {f"model.{key}": value for key, value in fixed.items()}

@@ -7,36 +7,20 @@ serve every run; each CLI run takes 10-25 s on one core, so the runs are few and
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
+from cli import BIN, run
 from offline_assets import (
     cli_size_args,
     install_tokenizer,
     make_force_dataset,
     make_state_wrench_dataset,
-    save_tiny_pi0,
+    save_tiny_base,
 )
 from safetensors.torch import load_file
-
-BIN = Path(sys.executable).parent
-HERE = Path(__file__).parent
-
-
-def run(args: list[str], cwd: Path, expect_ok: bool = True) -> str:
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": f"{HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    done = subprocess.run(args, check=False, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
-    log = done.stdout + done.stderr
-    if expect_ok and done.returncode != 0:
-        raise AssertionError(f"{' '.join(args[:3])} failed ({done.returncode}):\n{log[-4000:]}")
-    if not expect_ok and done.returncode == 0:
-        raise AssertionError(f"{' '.join(args[:3])} unexpectedly succeeded")
-    return log
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +28,7 @@ def assets(tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("cli")
     install_tokenizer()
     dataset = make_force_dataset(root / "dataset")
-    save_tiny_pi0(root / "pi0", dataset)
+    save_tiny_base(root / "pi0", dataset, "pi0")
     return {"root": root, "dataset": root / "dataset", "pi0": root / "pi0"}
 
 

@@ -10,8 +10,11 @@ import numpy as np
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.pi0.processor_pi0 import make_pi0_pre_post_processors
+from lerobot.policies.pi05.processor_pi05 import make_pi05_pre_post_processors
+from lerobot.policies.pretrained import PreTrainedPolicy
 from force_adapter_lerobot.paligemma_backbone import TINY_SIZES
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
+from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Config, SizedPI05Policy
 from tokenizers import Tokenizer, models, pre_tokenizers
 from transformers import PreTrainedTokenizerFast
 
@@ -76,36 +79,44 @@ def make_force_dataset(root: Path, episodes: int = 2, seed: int = 0) -> LeRobotD
     return dataset
 
 
-TINY_PI0_SETTINGS = {
+TINY_POLICY_SETTINGS = {
     **TINY_SIZES, "chunk_size": 4, "n_action_steps": 4, "max_state_dim": 16, "max_action_dim": 8,
     "tokenizer_max_length": 8, "num_inference_steps": 2, "device": "cpu",
 }  # fmt: skip
 
 
+BASES = {  # kind -> (sized config, sized policy, the base's own processor factory)
+    "pi0": (SizedPI0Config, SizedPI0Policy, make_pi0_pre_post_processors),
+    "pi05": (SizedPI05Config, SizedPI05Policy, make_pi05_pre_post_processors),
+}
+
+
 def cli_size_args() -> list[str]:
-    """``--policy.<size>=...`` for `TINY_PI0_SETTINGS`."""
+    """``--policy.<size>=...`` for `TINY_POLICY_SETTINGS`."""
     args = []
-    for name, value in TINY_PI0_SETTINGS.items():
+    for name, value in TINY_POLICY_SETTINGS.items():
         value = f"[{','.join(map(str, value))}]" if isinstance(value, tuple) else value
         args.append(f"--policy.{name}={value}")
     return args
 
 
-def save_tiny_pi0(directory: Path, dataset: LeRobotDataset, seed: int = 0) -> SizedPI0Policy:
-    """A random tiny pi0 (no force adapter) saved like a LeRobot checkpoint: weights, config, processors."""
+def save_tiny_base(directory: Path, dataset: LeRobotDataset, kind: str = "pi0", seed: int = 0) -> PreTrainedPolicy:
+    """A random tiny base policy (``kind`` pi0 or pi05, no force adapter) saved like a LeRobot
+    checkpoint: weights, config and its own processors."""
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
+    config_class, policy_class, make_processors = BASES[kind]
     features = dataset_to_policy_features(dataset.meta.features)
     features.pop("observation.force")
-    config = SizedPI0Config(
-        **TINY_PI0_SETTINGS,
+    config = config_class(
+        **TINY_POLICY_SETTINGS,
         input_features={k: f for k, f in features.items() if k != "action"},
         output_features={"action": features["action"]},
     )
     torch.manual_seed(seed)
-    policy = SizedPI0Policy(config)
+    policy = policy_class(config)
     policy.save_pretrained(directory)
-    pre, post = make_pi0_pre_post_processors(config, dataset.meta.stats)
+    pre, post = make_processors(config, dataset.meta.stats)
     pre.save_pretrained(directory)
     post.save_pretrained(directory)
     return policy

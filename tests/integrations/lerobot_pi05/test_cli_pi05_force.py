@@ -1,0 +1,121 @@
+"""``lerobot-train`` / ``lerobot-eval`` with ``--policy.type=pi05_force``, offline, from a tiny pi05 checkpoint.
+
+One tiny dataset and one tiny pi05 checkpoint (saved with pi05's own processors) serve every run.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+import torch
+from cli import BIN, run
+from lerobot.configs.types import FeatureType, PolicyFeature
+from offline_assets import TINY_POLICY_SETTINGS, cli_size_args, install_tokenizer, make_force_dataset, save_tiny_base
+from safetensors.torch import load_file
+
+
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory) -> dict:
+    root = tmp_path_factory.mktemp("cli_pi05")
+    install_tokenizer()
+    dataset = make_force_dataset(root / "dataset")
+    base = save_tiny_base(root / "pi05", dataset, "pi05")
+    return {"root": root, "dataset": root / "dataset", "pi05": root / "pi05", "base": base}
+
+
+def train_args(assets: dict, output, *extra: str) -> list[str]:
+    return [
+        str(BIN / "lerobot-train"), "--policy.type=pi05_force", *cli_size_args(),
+        f"--policy.pretrained_path={assets['pi05']}", "--policy.push_to_hub=false",
+        "--dataset.repo_id=local/force_tiny", f"--dataset.root={assets['dataset']}",
+        "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
+        "--wandb.enable=false", f"--output_dir={output}", *extra,
+    ]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trained(assets):
+    output = assets["root"] / "run"
+    log = run(train_args(assets, output, "--policy.force_adapter.load_balance_coef=0.01"), assets["root"])
+    return output, log
+
+
+def test_lerobot_train_starts_from_the_pi05_checkpoint_and_trains_the_adapter(trained, assets):
+    output, log = trained
+    assert "'type': 'pi05_force'" in log
+    steps = [line for line in log.splitlines() if " step:" in line]
+    assert len(steps) == 4 and all("action_loss:" in s and "force_adapter/load_balance_loss:" in s for s in steps)
+    checkpoint = output / "checkpoints" / "000004" / "pretrained_model"
+    config = json.loads((checkpoint / "config.json").read_text())
+    assert config["type"] == "pi05_force" and config["force_normalization"] == "QUANTILES"
+    weights = load_file(checkpoint / "model.safetensors")
+    assert int(weights["training_rng.step"]) == 4 and weights["model.force_adapter.out_proj.weight"].abs().sum() > 0
+    assert "model.time_mlp_in.weight" in weights and not any("state_proj" in key for key in weights)
+
+
+def test_the_pi05_checkpoint_is_loaded_strictly_with_the_adapter_fresh(assets):
+    from lerobot_policy_pi05_force.configuration_pi05_force import PI05ForceConfig
+    from lerobot_policy_pi05_force.modeling_pi05_force import PI05ForcePolicy
+
+    base = assets["base"]
+    features = {**base.config.input_features, "observation.force": PolicyFeature(FeatureType.ENV, (6,))}
+    config = PI05ForceConfig(**TINY_POLICY_SETTINGS, input_features=features, output_features=base.config.output_features)
+    policy = PI05ForcePolicy.from_pretrained(assets["pi05"], config=config)
+    loaded = policy.state_dict()
+    assert all(torch.equal(loaded[key], value) for key, value in base.state_dict().items())
+    assert policy.model.force_adapter.out_proj.weight.abs().sum() == 0  # fresh: zero-initialized
+
+
+def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, assets):
+    output, _ = trained
+    resumed = assets["root"] / "resumed"
+    shutil.copytree(output, resumed, symlinks=True)
+    shutil.rmtree(resumed / "checkpoints" / "000004")
+    (resumed / "checkpoints" / "last").unlink()
+    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
+    run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"],
+        assets["root"])  # fmt: skip
+    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    assert uninterrupted.keys() == continued.keys()
+    assert all(torch.equal(value, continued[key]) for key, value in uninterrupted.items())
+
+
+def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
+    checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
+    output = assets["root"] / "eval"
+    run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
+         "--env.discover_packages_path=force_test_env", "--eval.n_episodes=1", "--eval.batch_size=1",
+         "--policy.device=cpu", f"--output_dir={output}"], assets["root"])  # fmt: skip
+    assert json.loads((output / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+
+
+def test_state_concat_writes_the_normalized_force_into_the_prompt_beside_the_state(assets):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.utils.constants import OBS_STATE
+
+    output = assets["root"] / "state_concat"
+    run(train_args(assets, output, "--policy.force_adapter.fusion=state_concat", "--steps=2"), assets["root"])
+    from lerobot_policy_pi05_force.modeling_pi05_force import PI05ForcePolicy
+
+    checkpoint = output / "checkpoints" / "000002" / "pretrained_model"
+    policy, preprocessor, _ = PI05ForcePolicy.from_pretrained_with_processors(checkpoint)
+    assert not hasattr(policy.model, "force_adapter")
+    frame = LeRobotDataset("local/force_tiny", root=assets["dataset"])[3]
+    batch = {k: v[None] if isinstance(v, torch.Tensor) else [v] if isinstance(v, str) else v for k, v in frame.items()}
+    prompts = [t for t in preprocessor.step_through(batch) if OBS_STATE in t.get("observation", {})]
+    prompt = next(t["complementary_data"]["task"][0] for t in prompts if "State:" in str(t["complementary_data"]["task"]))
+    bins = prompt.split("State: ")[1].split(";")[0].split()
+    assert len(bins) == 4 + 6  # the 4 state values, then the 6 force values
+    with pytest.raises(KeyError, match="appends 'observation.force' to the state"):
+        preprocessor({k: v for k, v in batch.items() if k != "observation.force"})
+
+
+def test_lora_training_targets_pi05s_own_modules(assets):
+    output = assets["root"] / "lora"
+    run(train_args(assets, output, "--peft.method_type=LORA", "--peft.r=4", "--steps=2"), assets["root"])
+    saved = load_file(output / "checkpoints" / "000002" / "pretrained_model" / "adapter_model.safetensors")
+    assert any(".time_mlp_in.lora_A" in key for key in saved) and any(".gemma_expert." in key for key in saved)
+    assert saved["base_model.model.model.force_adapter.out_proj.weight"].abs().sum() > 0
