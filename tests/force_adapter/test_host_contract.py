@@ -30,12 +30,13 @@ def case(request) -> HostCase:
 
 
 def test_the_installed_integrations_bring_their_cases():
-    assert {"lerobot_pi0", "lerobot_pi05"} <= set(CASES)  # installed by the set-up: else the suite silently shrinks
+    assert {"lerobot_pi0", "lerobot_pi05", "lerobot_smolvla"} <= set(CASES)  # installed by the set-up: else the suite shrinks
 
 
-def test_a_fresh_wrap_equals_the_base_exactly(case):
+@pytest.mark.parametrize("injection", ["suffix_embeddings", "expert_output"])
+def test_a_fresh_wrap_equals_the_base_exactly(case, injection):
     batch = case.make_batch()
-    base, wrapped = case.make_policy(0), wrap_policy(case.make_policy(0))
+    base, wrapped = case.make_policy(0), wrap_policy(case.make_policy(0), ForceAdapterConfig(injection=injection))
     assert torch.equal(case.loss(wrapped, batch), case.loss(base, batch))
     assert torch.equal(case.actions(wrapped, batch), case.actions(base, batch))
     assert isinstance(wrapped, type(base))  # still an instance of its class: its API is kept
@@ -163,4 +164,4 @@ def test_a_checkpoint_round_trips_and_a_missing_weight_is_refused(name, tmp_path
 
 
 def test_every_real_host_has_checkpoints():
-    assert {"lerobot_pi0", "lerobot_pi05"} <= set(CHECKPOINT_CASES)
+    assert {"lerobot_pi0", "lerobot_pi05", "lerobot_smolvla"} <= set(CHECKPOINT_CASES)

@@ -12,35 +12,40 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.pi0.processor_pi0 import make_pi0_pre_post_processors
 from lerobot.policies.pi05.processor_pi05 import make_pi05_pre_post_processors
 from lerobot.policies.pretrained import PreTrainedPolicy
-from force_adapter_lerobot.paligemma_backbone import TINY_SIZES
+from lerobot.policies.smolvla.processor_smolvla import make_smolvla_pre_post_processors
+from force_adapter_lerobot.paligemma_backbone import TINY_SIZES as PALIGEMMA_TINY
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
 from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Config, SizedPI05Policy
+from lerobot_policy_smolvla_force.sized_smolvla import TINY_SIZES as SMOLVLA_TINY
+from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig, SizedSmolVLAPolicy
 from tokenizers import Tokenizer, models, pre_tokenizers
 from transformers import PreTrainedTokenizerFast
 
-TOKENIZER_REPO = "google/paligemma-3b-pt-224"  # the name pi0's processor asks for
+# The tokenizers the hosts' processors ask for, with the model type of the config.json beside them.
+TOKENIZER_REPOS = {"google/paligemma-3b-pt-224": "paligemma", "HuggingFaceTB/SmolVLM2-500M-Video-Instruct": "smolvlm"}
 FPS, FRAMES, STATE_DIM, ACTION_DIM, IMAGE = 10, 12, 4, 4, 56
 TASK = "press the button until it clicks"
 WORDS = "press the button until it clicks insert plug into socket wipe board".split()
 
 
 def install_tokenizer() -> None:
-    """A word-level tokenizer saved in the hub cache under pi0's tokenizer repo id (HF_HUB_OFFLINE=1)."""
-    snapshot = Path(os.environ["HF_HUB_CACHE"]) / f"models--{TOKENIZER_REPO.replace('/', '--')}"
-    commit = "0" * 40
-    folder = snapshot / "snapshots" / commit
-    if (folder / "tokenizer.json").is_file():
-        return
-    vocab = {token: i for i, token in enumerate(["<pad>", "<eos>", "<bos>", "<unk>", *WORDS])}
-    core = Tokenizer(models.WordLevel(vocab, unk_token="<unk>"))
-    core.pre_tokenizer = pre_tokenizers.Whitespace()
-    tokenizer = PreTrainedTokenizerFast(
-        tokenizer_object=core, pad_token="<pad>", eos_token="<eos>", bos_token="<bos>", unk_token="<unk>"
-    )
-    tokenizer.save_pretrained(folder)
-    (folder / "config.json").write_text(json.dumps({"model_type": "paligemma"}))
-    (snapshot / "refs").mkdir(parents=True, exist_ok=True)
-    (snapshot / "refs" / "main").write_text(commit)
+    """A word-level tokenizer saved in the hub cache under each host's tokenizer repo id (HF_HUB_OFFLINE=1)."""
+    for repo, model_type in TOKENIZER_REPOS.items():
+        snapshot = Path(os.environ["HF_HUB_CACHE"]) / f"models--{repo.replace('/', '--')}"
+        commit = "0" * 40
+        folder = snapshot / "snapshots" / commit
+        if (folder / "tokenizer.json").is_file():
+            continue
+        vocab = {token: i for i, token in enumerate(["<pad>", "<eos>", "<bos>", "<unk>", *WORDS])}
+        core = Tokenizer(models.WordLevel(vocab, unk_token="<unk>"))
+        core.pre_tokenizer = pre_tokenizers.Whitespace()
+        tokenizer = PreTrainedTokenizerFast(
+            tokenizer_object=core, pad_token="<pad>", eos_token="<eos>", bos_token="<bos>", unk_token="<unk>"
+        )
+        tokenizer.save_pretrained(folder)
+        (folder / "config.json").write_text(json.dumps({"model_type": model_type}))
+        (snapshot / "refs").mkdir(parents=True, exist_ok=True)
+        (snapshot / "refs" / "main").write_text(commit)
 
 
 def force_features(use_videos: bool = False) -> dict:
@@ -79,29 +84,38 @@ def make_force_dataset(root: Path, episodes: int = 2, seed: int = 0) -> LeRobotD
     return dataset
 
 
-TINY_POLICY_SETTINGS = {
-    **TINY_SIZES, "chunk_size": 4, "n_action_steps": 4, "max_state_dim": 16, "max_action_dim": 8,
-    "tokenizer_max_length": 8, "num_inference_steps": 2, "device": "cpu",
-}  # fmt: skip
-
-
-BASES = {  # kind -> (sized config, sized policy, the base's own processor factory)
-    "pi0": (SizedPI0Config, SizedPI0Policy, make_pi0_pre_post_processors),
-    "pi05": (SizedPI05Config, SizedPI05Policy, make_pi05_pre_post_processors),
+TINY_POLICY_SETTINGS = {"chunk_size": 4, "n_action_steps": 4, "max_state_dim": 16, "max_action_dim": 8,
+                        "tokenizer_max_length": 8, "device": "cpu"}  # fmt: skip
+TINY_SIZES_OF = {  # kind -> the tiny model's size fields and its number of denoising steps
+    "pi0": {**PALIGEMMA_TINY, "num_inference_steps": 2},
+    "pi05": {**PALIGEMMA_TINY, "num_inference_steps": 2},
+    "smolvla": {**SMOLVLA_TINY, "num_steps": 2},
 }
 
 
-def cli_size_args() -> list[str]:
-    """``--policy.<size>=...`` for `TINY_POLICY_SETTINGS`."""
+def tiny_settings(kind: str = "pi0") -> dict:
+    """Every config field of the CLI tests' tiny ``kind`` policy."""
+    return {**TINY_POLICY_SETTINGS, **TINY_SIZES_OF[kind]}
+
+
+def cli_size_args(kind: str = "pi0") -> list[str]:
+    """``--policy.<field>=...`` for `tiny_settings`."""
     args = []
-    for name, value in TINY_POLICY_SETTINGS.items():
+    for name, value in tiny_settings(kind).items():
         value = f"[{','.join(map(str, value))}]" if isinstance(value, tuple) else value
         args.append(f"--policy.{name}={value}")
     return args
 
 
+BASES = {  # kind -> (sized config, sized policy, the base's own processor factory)
+    "pi0": (SizedPI0Config, SizedPI0Policy, make_pi0_pre_post_processors),
+    "pi05": (SizedPI05Config, SizedPI05Policy, make_pi05_pre_post_processors),
+    "smolvla": (SizedSmolVLAConfig, SizedSmolVLAPolicy, make_smolvla_pre_post_processors),
+}
+
+
 def save_tiny_base(directory: Path, dataset: LeRobotDataset, kind: str = "pi0", seed: int = 0) -> PreTrainedPolicy:
-    """A random tiny base policy (``kind`` pi0 or pi05, no force adapter) saved like a LeRobot
+    """A random tiny base policy (``kind`` pi0, pi05 or smolvla; no force adapter) saved like a LeRobot
     checkpoint: weights, config and its own processors."""
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
@@ -109,7 +123,7 @@ def save_tiny_base(directory: Path, dataset: LeRobotDataset, kind: str = "pi0", 
     features = dataset_to_policy_features(dataset.meta.features)
     features.pop("observation.force")
     config = config_class(
-        **TINY_POLICY_SETTINGS,
+        **tiny_settings(kind),
         input_features={k: f for k, f in features.items() if k != "action"},
         output_features={"action": features["action"]},
     )

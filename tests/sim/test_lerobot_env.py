@@ -45,11 +45,11 @@ def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
         env.close()
 
 
-@pytest.mark.parametrize("policy_type", ["pi0_force", "pi05_force"])
-def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, policy_type):
+@pytest.mark.parametrize("kind", ["pi0", "pi05"])
+def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, kind):
     install_tokenizer()
     record("press_pump", 2, tmp_path / "data", seed=0, image_size=64, progress=False)
-    run([str(BIN / "lerobot-train"), f"--policy.type={policy_type}", *cli_size_args(), "--policy.push_to_hub=false",
+    run([str(BIN / "lerobot-train"), f"--policy.type={kind}_force", *cli_size_args(kind), "--policy.push_to_hub=false",
          "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={tmp_path / 'data'}", "--batch_size=2",
          "--steps=2", "--save_freq=2", "--num_workers=0", "--wandb.enable=false", f"--output_dir={tmp_path / 'train'}"],
         tmp_path)  # fmt: skip

@@ -11,6 +11,7 @@ from __future__ import annotations
 from functools import cache
 from typing import ClassVar
 
+from lerobot.utils.constants import OBS_STATE
 from torch import nn
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
@@ -47,7 +48,18 @@ class LeRobotHost:
         raise NotImplementedError
 
     def check_fusion(self, policy: nn.Module, config: ForceAdapterConfig) -> None:
-        """Raise `ConfigError` if ``policy`` cannot take ``config.fusion``; every fusion by default."""
+        """Raise `ConfigError` if ``policy`` cannot take ``config.fusion``. By default ``state_concat``
+        needs room for the force in the padded state the model projects (``max_state_dim``)."""
+        if config.fusion != "state_concat":
+            return
+        state = policy.config.input_features.get(OBS_STATE)
+        state_dim = state.shape[0] if state is not None else policy.config.max_state_dim
+        if state_dim + config.force_dim > policy.config.max_state_dim:
+            raise refuse_fusion(
+                self.name, "state_concat",
+                f"it needs state_dim + force_dim <= max_state_dim, got {state_dim} + {config.force_dim} > "
+                f"{policy.config.max_state_dim}",
+            )  # fmt: skip
 
     def prepare_model(self, model: nn.Module) -> None:
         """Anything the split pass needs of the model before its first call (e.g. eager attention)."""

@@ -32,7 +32,8 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
     """The force reading as the policy needs it, before the normalizer sees it.
 
     - An unbatched reading is batched ([dim] -> [1, dim], which LeRobot's batching step leaves alone);
-      any other shape than [B, dim] is refused with a message naming the key.
+      any other shape than [B, dim] (or [B, time_steps, dim] in training batches of a policy whose
+      observations have a time axis: SmolVLA's one step) is refused with a message naming the key.
     - Without a force key, a state of exactly ``state_dim + dim`` values is the robot's state with
       the wrench after it: what LeRobot's robot paths (``lerobot-record``, the async policy server)
       make of `lerobot_robot_ft.WithFTSensor`'s observation, which they fold into one state vector.
@@ -42,6 +43,7 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
     key: str = "observation.force"
     dim: int = 6
     state_dim: int | None = None
+    time_steps: int | None = None
     _said_split: bool = field(default=False, init=False, repr=False)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
@@ -61,12 +63,14 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
             return observation  # absent (fusion none) or not yet a tensor: the policy checks it
         if force.shape == (self.dim,):
             return {**observation, self.key: force.unsqueeze(0)}
-        if force.ndim != 2 or force.shape[1] != self.dim:
-            raise ValueError(f"observation {self.key!r} must have shape [{self.dim}] or [B, {self.dim}], got {list(force.shape)}")
+        with_time = self.time_steps is not None and force.ndim == 3 and force.shape[1:] == (self.time_steps, self.dim)
+        if not with_time and (force.ndim != 2 or force.shape[1] != self.dim):
+            shapes = f"[{self.dim}] or [B, {self.dim}]" + (f" or [B, {self.time_steps}, {self.dim}]" if self.time_steps else "")
+            raise ValueError(f"observation {self.key!r} must have shape {shapes}, got {list(force.shape)}")
         return observation
 
     def get_config(self) -> dict[str, Any]:
-        return {"key": self.key, "dim": self.dim, "state_dim": self.state_dim}
+        return {"key": self.key, "dim": self.dim, "state_dim": self.state_dim, "time_steps": self.time_steps}
 
     def transform_features(self, features):
         return features
@@ -125,6 +129,8 @@ def force_shape_step(config: Any, dataset_stats: dict[str, dict[str, Any]] | Non
     if dataset_stats is not None and adapter.reads_force:
         check_force_stats(dataset_stats, adapter.force_key, config.force_normalization, adapter.force_dim)
     state = config.robot_state_feature
+    steps = config.observation_delta_indices
     return ForceShapeProcessorStep(
-        key=adapter.force_key, dim=adapter.force_dim, state_dim=state.shape[0] if state else None
-    )
+        key=adapter.force_key, dim=adapter.force_dim, state_dim=state.shape[0] if state else None,
+        time_steps=len(steps) if steps is not None else None,
+    )  # fmt: skip

@@ -40,6 +40,16 @@ def checkpoint_file(source: str | Path, filename: str, **kwargs) -> Path:
     return Path(hf_hub_download(str(source), filename, **hub_kwargs(kwargs)))
 
 
+def refuse_force_aware(source: str | Path, loader: str, force_loader: str) -> None:
+    """Raise if ``source`` is a force-aware checkpoint, which ``loader`` (a base policy's) would
+    load without its adapter; ``force_loader`` names what loads it."""
+    if (Path(str(source)) / FORCE_CONFIG_FILE).is_file():
+        raise ValueError(
+            f"{source} is a force-aware checkpoint ({FORCE_CONFIG_FILE}); {loader} would load it without its "
+            f"force adapter. Load it with {force_loader}.from_pretrained(path)"
+        )
+
+
 def _looks_local(source: str) -> bool:
     """A path rather than a hub repo id (``namespace/name``)."""
     return source.startswith(("/", ".", "~")) or source.count("/") != 1

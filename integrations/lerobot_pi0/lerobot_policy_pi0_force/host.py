@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 from lerobot.policies.pi0.modeling_pi0 import PI0Policy, PI0Pytorch
-from lerobot.utils.constants import OBS_STATE
 from torch import nn
 
-from force_adapter import ForceAdapterConfig, HostSpec
-from force_adapter_lerobot.host import LeRobotHost, refuse_fusion
+from force_adapter import HostSpec
+from force_adapter_lerobot.host import LeRobotHost
 from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION
 from force_adapter_lerobot.paligemma_split_pass import use_eager_attention
 
@@ -34,19 +33,6 @@ class PI0Host(LeRobotHost):
             expert_width=pwe.gemma_expert.config.hidden_size,
             chunk_size=policy.config.chunk_size,
         )
-
-    def check_fusion(self, policy: PI0Policy, config: ForceAdapterConfig) -> None:
-        """``state_concat`` needs room for the force in pi0's padded state (``max_state_dim``)."""
-        if config.fusion != "state_concat":
-            return
-        state = policy.config.input_features.get(OBS_STATE)
-        state_dim = state.shape[0] if state is not None else policy.config.max_state_dim
-        if state_dim + config.force_dim > policy.config.max_state_dim:
-            raise refuse_fusion(
-                "lerobot_pi0", "state_concat",
-                f"it needs state_dim + force_dim <= max_state_dim, got {state_dim} + {config.force_dim} > "
-                f"{policy.config.max_state_dim}",
-            )  # fmt: skip
 
     def prepare_model(self, model: nn.Module) -> None:
         use_eager_attention(model)

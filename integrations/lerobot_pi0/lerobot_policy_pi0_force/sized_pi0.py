@@ -18,7 +18,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import nn
 
 from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone
-from force_adapter_lerobot.weights import FORCE_CONFIG_FILE
+from force_adapter_lerobot.weights import refuse_force_aware
 
 
 @PreTrainedConfig.register_subclass("pi0_sized")
@@ -77,10 +77,6 @@ class SizedPI0Policy(PI0Policy):
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path: str | Path, **kwargs):
         """LeRobot's loader, refusing a force-aware checkpoint (it would load without its adapter)."""
-        if cls is SizedPI0Policy and (Path(str(pretrained_name_or_path)) / FORCE_CONFIG_FILE).is_file():
-            raise ValueError(
-                f"{pretrained_name_or_path} is a force-aware checkpoint ({FORCE_CONFIG_FILE}); SizedPI0Policy would "
-                "load it without its force adapter. Load it with "
-                "lerobot_policy_pi0_force.force_aware.ForceAwarePI0Policy.from_pretrained(path)"
-            )
+        if cls is SizedPI0Policy:
+            refuse_force_aware(pretrained_name_or_path, "SizedPI0Policy", "lerobot_policy_pi0_force.force_aware.ForceAwarePI0Policy")
         return super().from_pretrained(pretrained_name_or_path, **kwargs)

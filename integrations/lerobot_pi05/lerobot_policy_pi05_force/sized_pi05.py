@@ -19,7 +19,7 @@ from torch import nn
 
 from force_adapter import ConfigError
 from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone
-from force_adapter_lerobot.weights import FORCE_CONFIG_FILE
+from force_adapter_lerobot.weights import refuse_force_aware
 
 
 @PreTrainedConfig.register_subclass("pi05_sized")
@@ -82,10 +82,6 @@ class SizedPI05Policy(PI05Policy):
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path: str | Path, **kwargs):
         """pi05's loader, refusing a force-aware checkpoint (it would load without its adapter)."""
-        if cls is SizedPI05Policy and (Path(str(pretrained_name_or_path)) / FORCE_CONFIG_FILE).is_file():
-            raise ValueError(
-                f"{pretrained_name_or_path} is a force-aware checkpoint ({FORCE_CONFIG_FILE}); SizedPI05Policy would "
-                "load it without its force adapter. Load it with "
-                "lerobot_policy_pi05_force.force_aware.ForceAwarePI05Policy.from_pretrained(path)"
-            )
+        if cls is SizedPI05Policy:
+            refuse_force_aware(pretrained_name_or_path, "SizedPI05Policy", "lerobot_policy_pi05_force.force_aware.ForceAwarePI05Policy")
         return super().from_pretrained(pretrained_name_or_path, **kwargs)

@@ -23,7 +23,7 @@ from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from force_adapter_lerobot.policy_server import allow_force_aware_policies, force_aware_policy_types
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from lerobot_robot_ft import AXES, WithFTSensorConfig
-from offline_assets import TINY_POLICY_SETTINGS, install_tokenizer
+from offline_assets import install_tokenizer, tiny_settings
 
 CAMERAS = ("front", "wrist")
 
@@ -38,11 +38,11 @@ def checkpoint(tmp_path_factory):
     """A random tiny pi0_force for the simulator's features; identity statistics (normalized = raw)."""
     install_tokenizer()
     folder = tmp_path_factory.mktemp("pi0_force")
-    size = TINY_POLICY_SETTINGS["image_resolution"]
+    size = tiny_settings("pi0")["image_resolution"]
     inputs = {f"observation.images.{c}": PolicyFeature(FeatureType.VISUAL, (3, *size)) for c in CAMERAS}
     inputs |= {"observation.state": PolicyFeature(FeatureType.STATE, (7,)),
                "observation.force": PolicyFeature(FeatureType.ENV, (6,))}  # fmt: skip
-    config = PI0ForceConfig(**TINY_POLICY_SETTINGS, input_features=inputs,
+    config = PI0ForceConfig(**tiny_settings("pi0"), input_features=inputs,
                             output_features={"action": PolicyFeature(FeatureType.ACTION, (6,))})  # fmt: skip
     torch.manual_seed(0)
     PI0ForcePolicy(config).save_pretrained(folder)

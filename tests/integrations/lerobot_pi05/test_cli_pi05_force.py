@@ -12,7 +12,7 @@ import pytest
 import torch
 from cli import BIN, run
 from lerobot.configs.types import FeatureType, PolicyFeature
-from offline_assets import TINY_POLICY_SETTINGS, cli_size_args, install_tokenizer, make_force_dataset, save_tiny_base
+from offline_assets import cli_size_args, install_tokenizer, make_force_dataset, save_tiny_base, tiny_settings
 from safetensors.torch import load_file
 
 
@@ -27,7 +27,7 @@ def assets(tmp_path_factory) -> dict:
 
 def train_args(assets: dict, output, *extra: str) -> list[str]:
     return [
-        str(BIN / "lerobot-train"), "--policy.type=pi05_force", *cli_size_args(),
+        str(BIN / "lerobot-train"), "--policy.type=pi05_force", *cli_size_args("pi05"),
         f"--policy.pretrained_path={assets['pi05']}", "--policy.push_to_hub=false",
         "--dataset.repo_id=local/force_tiny", f"--dataset.root={assets['dataset']}",
         "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
@@ -61,7 +61,7 @@ def test_the_pi05_checkpoint_is_loaded_strictly_with_the_adapter_fresh(assets):
 
     base = assets["base"]
     features = {**base.config.input_features, "observation.force": PolicyFeature(FeatureType.ENV, (6,))}
-    config = PI05ForceConfig(**TINY_POLICY_SETTINGS, input_features=features, output_features=base.config.output_features)
+    config = PI05ForceConfig(**tiny_settings("pi05"), input_features=features, output_features=base.config.output_features)
     policy = PI05ForcePolicy.from_pretrained(assets["pi05"], config=config)
     loaded = policy.state_dict()
     assert all(torch.equal(loaded[key], value) for key, value in base.state_dict().items())

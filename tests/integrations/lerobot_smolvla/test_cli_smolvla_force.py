@@ -1,0 +1,72 @@
+"""``lerobot-train`` / ``lerobot-eval`` with ``--policy.type=smolvla_force``, offline, from a tiny SmolVLA checkpoint.
+
+SmolVLA's training batches carry every observation with a time axis ([B, 1, ...]), the force
+included; the runs below train on them, resume exactly and evaluate on the test env.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+import torch
+from cli import BIN, run
+from offline_assets import cli_size_args, install_tokenizer, make_force_dataset, save_tiny_base
+from safetensors.torch import load_file
+
+
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory) -> dict:
+    root = tmp_path_factory.mktemp("cli_smolvla")
+    install_tokenizer()
+    dataset = make_force_dataset(root / "dataset")
+    base = save_tiny_base(root / "smolvla", dataset, "smolvla")
+    return {"root": root, "dataset": root / "dataset", "smolvla": root / "smolvla", "base": base}
+
+
+@pytest.fixture(scope="module")
+def trained(assets):
+    output = assets["root"] / "run"
+    log = run([
+        str(BIN / "lerobot-train"), "--policy.type=smolvla_force", *cli_size_args("smolvla"),
+        f"--policy.pretrained_path={assets['smolvla']}", "--policy.push_to_hub=false",
+        "--dataset.repo_id=local/force_tiny", f"--dataset.root={assets['dataset']}",
+        "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
+        "--wandb.enable=false", f"--output_dir={output}",
+    ], assets["root"])  # fmt: skip
+    return output, log
+
+
+def test_lerobot_train_starts_from_the_smolvla_checkpoint_and_trains_the_adapter(trained, assets):
+    output, log = trained
+    assert "'type': 'smolvla_force'" in log and len([line for line in log.splitlines() if " step:" in line]) == 4
+    weights = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    assert int(weights["training_rng.step"]) == 4 and weights["model.force_adapter.out_proj.weight"].abs().sum() > 0
+    base = assets["base"].state_dict()
+    vlm = "model.vlm_with_expert.vlm.model.text_model.layers.0.self_attn.q_proj.weight"
+    assert torch.equal(weights[vlm], base[vlm])  # loaded from the checkpoint, and frozen (train_expert_only)
+
+
+def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, assets):
+    output, _ = trained
+    resumed = assets["root"] / "resumed"
+    shutil.copytree(output, resumed, symlinks=True)
+    shutil.rmtree(resumed / "checkpoints" / "000004")
+    (resumed / "checkpoints" / "last").unlink()
+    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
+    run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"],
+        assets["root"])  # fmt: skip
+    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    assert uninterrupted.keys() == continued.keys()
+    assert all(torch.equal(value, continued[key]) for key, value in uninterrupted.items())
+
+
+def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
+    checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
+    output = assets["root"] / "eval"
+    run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
+         "--env.discover_packages_path=force_test_env", "--eval.n_episodes=1", "--eval.batch_size=1",
+         "--policy.device=cpu", f"--output_dir={output}"], assets["root"])  # fmt: skip
+    assert json.loads((output / "eval_info.json").read_text())["overall"]["n_episodes"] == 1

@@ -1,0 +1,46 @@
+"""What is specific to the SmolVLA host: the force's time axis, select_action's own path, state_concat."""
+
+import torch
+from force_adapter_lerobot.testing import tiny_batch
+from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
+from lerobot_policy_smolvla_force.testing import tiny_config
+
+from force_adapter import ForceAdapterConfig, wrap_policy
+
+ACTIVE = ForceAdapterConfig(zero_init_output=False, num_experts=2)
+
+
+def seeded(fn, seed: int = 1):
+    torch.manual_seed(seed)
+    return fn()
+
+
+def make(config: ForceAdapterConfig = ACTIVE) -> SizedSmolVLAPolicy:
+    return wrap_policy(seeded(lambda: SizedSmolVLAPolicy(tiny_config()), 0), config)
+
+
+def test_a_training_batch_with_a_time_axis_gives_the_loss_of_the_flat_one():
+    policy, batch = make(), tiny_batch()
+    with_axis = {**batch, "observation.force": batch["observation.force"][:, None],
+                 "observation.state": batch["observation.state"][:, None]}  # fmt: skip
+    assert torch.equal(seeded(lambda: policy.forward(with_axis))[0], seeded(lambda: policy.forward(batch))[0])
+
+
+def test_select_action_reads_the_force_as_predict_action_chunk_does():
+    policy, batch = make(), tiny_batch()
+    policy.eval()
+    chunk = seeded(lambda: policy.predict_action_chunk(batch))
+    policy.reset()
+    first = seeded(lambda: policy.select_action(batch))
+    assert torch.equal(first, chunk[:, 0])
+    policy.reset()
+    pushed = {**batch, "observation.force": batch["observation.force"] + 1.0}
+    assert not torch.allclose(seeded(lambda: policy.select_action(pushed)), first)
+
+
+def test_state_concat_appends_the_force_to_the_state_before_its_projection():
+    policy, batch = make(ForceAdapterConfig(fusion="state_concat")), tiny_batch()
+    state = policy.prepare_state(batch)
+    assert state.shape == (3, 12)
+    torch.testing.assert_close(state[:, 5:11], batch["observation.force"])
+    assert torch.equal(state[:, :5], batch["observation.state"]) and not state[:, 11:].any()
