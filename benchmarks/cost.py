@@ -1,17 +1,19 @@
-"""What the force adapter costs pi0: parameters, FLOPs, CPU wall-clock and memory, CUDA latency.
+"""What the force adapter costs a host (pi0, pi05, SmolVLA): parameters, FLOPs, CPU wall-clock and memory, CUDA latency.
 
-Prints one JSON document:
-- ``full_size``: default `PI0Config` (gemma_2b + gemma_300m, 3 cameras at 224 px, 48 prompt tokens,
-  chunk 50, 10 denoising steps), built on the meta device (no memory), FLOPs counted with
+Prints one JSON document for ``--host`` (default pi0):
+- ``full_size``: the host's default full model (pi0 / pi05: gemma_2b + gemma_300m; SmolVLA:
+  SmolVLM2-500M cut to 16 layers, from `SizedSmolVLAConfig`'s defaults), 3 cameras at 224 px
+  (SmolVLA: 512 px), 48 prompt tokens, chunk 50, 10 denoising steps, built on the meta device (no
+  memory; SmolVLA on the CPU, as its vision tower needs real tensors), FLOPs counted with
   `torch.utils.flop_counter`. Routing is data-dependent and cannot run on the meta device; top-k
   routing without dropping sends every token through exactly k experts, so the experts' FLOPs are
   counted as one expert over tokens * k (see `_moe_counted_by_token_count`).
-- ``medium_size``: the full model's 18 layers and 8 heads at a quarter of its widths, 2 cameras,
-  on the CPU: median wall-clock of one action chunk and one training step, wrapped / base (runs
+- ``medium_size`` (pi0, pi05): the full model's 18 layers and 8 heads at a quarter of its widths, 2 cameras,
+  on the CPU (SmolVLA: its 16 kept layers at a quarter of its widths, 2 cameras at 256 px): median wall-clock of one action chunk and one training step, wrapped / base (runs
   interleaved in one process), and the peak resident memory of a process per variant.
 - ``cuda_bf16``: on a GPU only, full size in bf16 with random weights: ms per action chunk.
 
-    python benchmarks/cost.py [--repeats 5] [--threads 1] [--skip-medium]
+    python benchmarks/cost.py [--host pi0|pi05|smolvla] [--repeats 5] [--threads 1] [--skip-medium]
 """
 
 from __future__ import annotations
@@ -26,22 +28,32 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PI0Policy
+from lerobot.policies.pi05.configuration_pi05 import PI05Config
+from lerobot.policies.pi05.modeling_pi05 import PI05Policy
+from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
+from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Config, SizedPI05Policy
+from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig, SizedSmolVLAPolicy
 from torch.utils.flop_counter import FlopCounterMode
 
 from force_adapter import ForceAdapterConfig, FVLMoE, wrap_policy
 from force_adapter.moe import MoEOutput, SparseMoE
 
 STATE_DIM = ACTION_DIM = 7
-MEDIUM_SIZES = {
+PROMPT = 48
+PALIGEMMA_MEDIUM = {
     "vlm_width": 512, "vlm_mlp_dim": 4096, "expert_width": 256, "expert_mlp_dim": 1024, "head_dim": 64,
     "vision_width": 288, "vision_mlp_dim": 1076, "vision_heads": 16,
+}  # fmt: skip
+SMOLVLA_MEDIUM = {
+    "vlm_width": 240, "vlm_mlp_dim": 640, "vlm_heads": 15, "vlm_kv_heads": 5, "head_dim": 16, "vision_width": 192,
+    "vision_mlp_dim": 768, "vision_heads": 12, "vision_image_size": 256, "resize_imgs_with_padding": (256, 256),
 }  # fmt: skip
 
 
@@ -53,8 +65,7 @@ def features(cameras: int, image: int) -> dict:
     }
 
 
-def make_batch(config: PI0Config, batch_size: int = 1) -> dict:
-    image = config.image_resolution[0]
+def make_batch(config, image: int, batch_size: int = 1) -> dict:
     batch = {k: torch.rand(batch_size, 3, image, image) for k in config.image_features}
     length = config.tokenizer_max_length
     return batch | {
@@ -94,57 +105,110 @@ def flops(fn: Callable[[], object]) -> int:
     return counter.get_total_flops()
 
 
-def model_inputs(policy: PI0Policy, batch: dict) -> tuple:
+@dataclass(frozen=True)
+class Host:
+    """How to build a host's full and medium models and call its inner model (the meta device allows
+    no policy-level call: LeRobot's ``forward`` reads ``.item()``)."""
+
+    full: Callable[[], tuple[PreTrainedPolicy, dict]]  # on ``full_device``
+    medium: Callable[[], tuple[PreTrainedPolicy, dict]]  # on the CPU
+    inputs: Callable[[PreTrainedPolicy, dict], tuple]  # the model's observation arguments
+    full_config: str
+    medium_config: str
+    full_device: str = "meta"  # SmolVLM's vision tower needs real tensors (its masks call .item()): the CPU
+
+
+def _paligemma_inputs(policy, batch: dict, state: bool) -> tuple:
     images, img_masks = policy._preprocess_images(batch)
+    tokens, masks = batch["observation.language.tokens"], batch["observation.language.attention_mask"]
+    return (images, img_masks, tokens, masks, policy.prepare_state(batch)) if state else (images, img_masks, tokens, masks)
+
+
+def _smolvla_inputs(policy, batch: dict) -> tuple:
+    images, img_masks = policy.prepare_images(batch)
     tokens, masks = batch["observation.language.tokens"], batch["observation.language.attention_mask"]
     return images, img_masks, tokens, masks, policy.prepare_state(batch)
 
 
-def chunk_and_train_flops(policy: PI0Policy, batch: dict) -> tuple[int, int]:
+def _full(config_class, policy_class, image: int, device: str = "meta") -> tuple[PreTrainedPolicy, dict]:
+    config = config_class(device="cpu", **features(cameras=3, image=image))
+    config.device = device  # LeRobot's validation knows no meta device; the policy is only counted
+    torch.manual_seed(0)
+    with torch.device(device):
+        return policy_class(config), make_batch(config, image)
+
+
+def _on_cpu(config_class, policy_class, image: int, **fields) -> tuple[PreTrainedPolicy, dict]:
+    torch.manual_seed(0)
+    config = config_class(device="cpu", **fields, **features(cameras=2, image=image))
+    return policy_class(config), make_batch(config, image)
+
+
+PALIGEMMA_FULL = "gemma_2b + gemma_300m, SigLIP-so400m, 3 cameras x 224 px, chunk 50, 10 denoising steps, batch 1"
+PALIGEMMA_MEDIUM_TEXT = "18 layers, 8 heads, quarter widths (VLM 512, expert 256, SigLIP 288 x 27 layers), 2 cameras x 224 px"
+HOSTS = {
+    "pi0": Host(
+        lambda: _full(PI0Config, PI0Policy, 224),
+        lambda: _on_cpu(SizedPI0Config, SizedPI0Policy, 224, **PALIGEMMA_MEDIUM),
+        lambda policy, batch: _paligemma_inputs(policy, batch, state=True),
+        f"PI0Config() defaults: {PALIGEMMA_FULL}, {PROMPT} prompt tokens",
+        f"{PALIGEMMA_MEDIUM_TEXT}, {PROMPT} prompt tokens",
+    ),
+    "pi05": Host(
+        lambda: _full(PI05Config, PI05Policy, 224),
+        lambda: _on_cpu(SizedPI05Config, SizedPI05Policy, 224, **PALIGEMMA_MEDIUM),
+        lambda policy, batch: _paligemma_inputs(policy, batch, state=False),
+        f"PI05Config() defaults: {PALIGEMMA_FULL}, 200 prompt tokens (pi05's tokenizer_max_length)",
+        f"{PALIGEMMA_MEDIUM_TEXT}, 200 prompt tokens",
+    ),
+    "smolvla": Host(
+        lambda: _full(SizedSmolVLAConfig, SizedSmolVLAPolicy, 512, "cpu"),
+        lambda: _on_cpu(SizedSmolVLAConfig, SizedSmolVLAPolicy, 256, **SMOLVLA_MEDIUM),
+        _smolvla_inputs,
+        "SizedSmolVLAConfig() defaults (SmolVLM2-500M's sizes, 16 of 32 layers kept, expert 0.75 wide), "
+        f"3 cameras x 512 px, {PROMPT} prompt tokens, chunk 50, 10 denoising steps, batch 1",
+        "16 layers, 15 heads, quarter widths (VLM 240, vision 192 x 12 layers at 256 px), 2 cameras",
+        full_device="cpu",
+    ),
+}
+
+
+def chunk_and_train_flops(host: Host, policy: PreTrainedPolicy, batch: dict) -> tuple[int, int]:
     """FLOPs of one action chunk and of one training step (forward + backward), at the model level."""
-    images, img_masks, tokens, masks, state = model_inputs(policy, batch)
+    inputs = host.inputs(policy, batch)
     actions = policy.prepare_action(batch)
     force_input = getattr(policy.model, "force_input", None)
     context = force_input(batch["observation.force"]) if force_input else contextlib.nullcontext()
     noise = torch.randn(actions.shape)
     time_ = torch.full((actions.shape[0],), 0.5)
     with context:
-        chunk = flops(lambda: policy.model.sample_actions(images, img_masks, tokens, masks, state))
-        train = flops(
-            lambda: (
-                policy.model.forward(images, img_masks, tokens, masks, state, actions, noise, time_).mean().backward()
-            )
-        )
+        chunk = flops(lambda: policy.model.sample_actions(*inputs))
+        train = flops(lambda: policy.model.forward(*inputs, actions, noise, time_).mean().backward())
     return chunk, train
 
 
-def full_size() -> dict:
-    config = PI0Config(device="cpu", **features(cameras=3, image=224))
-    config.device = "meta"  # LeRobot's validation knows no meta device; the policy is only counted
-    with torch.device("meta"):
-        base = PI0Policy(config)
-        batch = make_batch(config)
-        base_chunk, base_train = chunk_and_train_flops(base, batch)
+def full_size(host: Host) -> dict:
+    base, batch = host.full()
+    steps = base.config.num_steps if hasattr(base.config, "num_steps") else base.config.num_inference_steps
+    with torch.device(host.full_device):
+        base_chunk, base_train = chunk_and_train_flops(host, base, batch)
         wrapped = wrap_policy(base, ForceAdapterConfig())
-        chunk, train = chunk_and_train_flops(wrapped, batch)
         adapter = wrapped.model.force_adapter
+        seen = {}
+        hook = adapter.register_forward_pre_hook(lambda module, args: seen.setdefault("args", args))
+        chunk, train = chunk_and_train_flops(host, wrapped, batch)
+        hook.remove()
         wrapped.model.force_adapter_config = replace(wrapped.force_adapter_config, vlm_gradient=True)
-        _, train_vlm_gradient = chunk_and_train_flops(wrapped, batch)
-        prefix_tokens = 3 * 256 + config.tokenizer_max_length
-        vl, valid, force = (
-            torch.randn(1, prefix_tokens, 2048),
-            torch.ones(1, prefix_tokens, dtype=torch.bool),
-            torch.randn(1, 6),
-        )
-        once = flops(lambda: adapter(vl, valid, force))
-        adapter_train = flops(lambda: adapter(vl, valid, force).guidance.sum().backward())
+        _, train_vlm_gradient = chunk_and_train_flops(host, wrapped, batch)
+        once = flops(lambda: adapter(*seen["args"]))
+        adapter_train = flops(lambda: adapter(*seen["args"]).guidance.sum().backward())
         # The released code: the block over every token (horizon = all of them), at every denoising step.
+        prefix_tokens = seen["args"][0].shape[1]
         release_config = replace(wrapped.force_adapter_config, horizon=prefix_tokens + 1)
-        release_once = flops(lambda: FVLMoE(release_config)(vl, valid, force))
-    steps = config.num_inference_steps
+        release_once = flops(lambda: FVLMoE(release_config)(*seen["args"]))
     return {
-        "config": "PI0Config() defaults: gemma_2b + gemma_300m, 3 cameras x 224 px, 48 prompt tokens, chunk 50, "
-        f"{steps} denoising steps, batch 1, meta device",
+        "config": f"{host.full_config}, {host.full_device} device",
+        "prefix_tokens": prefix_tokens,
         "base_params": count_params(base.model) - count_params(adapter),
         "adapter_params": count_params(adapter),
         "adapter_params_fraction": count_params(adapter) / (count_params(base.model) - count_params(adapter)),
@@ -156,7 +220,7 @@ def full_size() -> dict:
         "adapter_flops_per_train_step_fraction": (train - base_train) / base_train,
         "adapter_flops_per_train_step_fraction_vlm_gradient_on": (train_vlm_gradient - base_train) / base_train,
         "vlm_gradient_note": "vlm_gradient=True adds the backward of the VLM's last layer over the prefix, "
-        "which pi0 skips because it discards that layer's output",
+        "which the base skips because it discards that layer's output",
         "adapter_module_flops_per_train_step_fraction": adapter_train / base_train,
         "adapter_flops_once": once,
         "release_habit_flops_per_chunk": steps * release_once,
@@ -165,22 +229,20 @@ def full_size() -> dict:
     }
 
 
-def medium_policy(variant: str) -> tuple[SizedPI0Policy, dict]:
+def medium_policy(host: Host, variant: str) -> tuple[PreTrainedPolicy, dict]:
     """'base', 'wrapped' (default config) or 'wrapped_vlm_gradient' (vlm_gradient=True)."""
-    torch.manual_seed(0)
-    config = SizedPI0Config(device="cpu", **MEDIUM_SIZES, **features(cameras=2, image=224))
-    policy = SizedPI0Policy(config)
+    policy, batch = host.medium()
     if variant != "base":
         wrap_policy(policy, ForceAdapterConfig(zero_init_output=False, vlm_gradient=variant == "wrapped_vlm_gradient"))
-    return policy, make_batch(config)
+    return policy, batch
 
 
-def chunk(policy: PI0Policy, batch: dict) -> None:
+def chunk(policy: PreTrainedPolicy, batch: dict) -> None:
     policy.eval()
     policy.predict_action_chunk(batch)
 
 
-def train_step(policy: PI0Policy, batch: dict) -> None:
+def train_step(policy: PreTrainedPolicy, batch: dict) -> None:
     policy.train()
     loss, _ = policy.forward(batch)
     loss.backward()
@@ -200,22 +262,23 @@ def interleaved_medians(fns: dict[str, Callable[[], object]], repeats: int) -> d
     return {name: statistics.median(t) for name, t in times.items()}
 
 
-def medium_memory_worker(variant: str) -> dict:
+def medium_memory_worker(host: Host, variant: str) -> dict:
     """Peak resident memory of a process that builds one variant and runs a chunk and a training step."""
-    policy, batch = medium_policy(variant)
+    policy, batch = medium_policy(host, variant)
     chunk(policy, batch)
     train_step(policy, batch)
     return {"params": count_params(policy), "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
-def medium_size(repeats: int, threads: int) -> dict:
+def medium_size(name: str, repeats: int, threads: int) -> dict:
+    host = HOSTS[name]
     memory = {}
     for variant in ("base", "wrapped"):
-        command = [sys.executable, __file__, "--memory-worker", variant, "--threads", str(threads)]
+        command = [sys.executable, __file__, "--host", name, "--memory-worker", variant, "--threads", str(threads)]
         memory[variant] = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
-    base, batch = medium_policy("base")
-    wrapped, _ = medium_policy("wrapped")
-    wrapped_vlm_gradient, _ = medium_policy("wrapped_vlm_gradient")
+    base, batch = medium_policy(host, "base")
+    wrapped, _ = medium_policy(host, "wrapped")
+    wrapped_vlm_gradient, _ = medium_policy(host, "wrapped_vlm_gradient")
     times = interleaved_medians(
         {
             "base_chunk_s": lambda: chunk(base, batch),
@@ -227,8 +290,7 @@ def medium_size(repeats: int, threads: int) -> dict:
         repeats,
     )
     return {
-        "config": "18 layers, 8 heads, quarter widths (VLM 512, expert 256, SigLIP 288 x 27 layers), "
-        f"2 cameras x 224 px, 48 prompt tokens, chunk 50, 10 steps, batch 1, fp32, {threads} thread(s); "
+        "config": f"{host.medium_config}, chunk 50, 10 steps, batch 1, fp32, {threads} thread(s); "
         f"times: median of {repeats} interleaved runs after 1 warm-up; memory: peak RSS of a process "
         "building one variant and running one chunk and one training step",
         **times,
@@ -244,7 +306,7 @@ def cuda_bf16(repeats: int) -> dict:
     config = PI0Config(device="cuda", dtype="bfloat16", **features(cameras=3, image=224))
     with torch.device("cuda"):
         policy = PI0Policy(config)
-    batch = {k: v.cuda() for k, v in make_batch(config).items()}
+    batch = {k: v.cuda() for k, v in make_batch(config, 224).items()}
 
     def timed_chunk() -> float:
         torch.cuda.synchronize()
@@ -273,6 +335,7 @@ def cuda_bf16(repeats: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--host", choices=sorted(HOSTS), default="pi0")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--skip-medium", action="store_true")
@@ -280,16 +343,17 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.memory_worker:
-        print(json.dumps(medium_memory_worker(args.memory_worker)))
+        print(json.dumps(medium_memory_worker(HOSTS[args.host], args.memory_worker)))
         return
     report = {
+        "host": args.host,
         "hardware": {"machine": platform.machine(), "processor": platform.processor(), "torch_threads": args.threads},
         "torch": torch.__version__,
-        "full_size": full_size(),
+        "full_size": full_size(HOSTS[args.host]),
     }
     if not args.skip_medium:
-        report["medium_size"] = medium_size(args.repeats, args.threads)
-    if torch.cuda.is_available():
+        report["medium_size"] = medium_size(args.host, args.repeats, args.threads)
+    if torch.cuda.is_available() and args.host == "pi0":
         report["cuda_bf16"] = cuda_bf16(args.repeats * 4)
     print(json.dumps(report, indent=2))
 

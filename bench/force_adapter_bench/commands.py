@@ -58,9 +58,15 @@ def record_argv(plan: Plan, layout: Layout, task: str) -> list[str]:
     ]  # fmt: skip
 
 
+# What a policy type's processors write into the prompt besides the task: pi05's digitized state
+# ("Task: ..., State: 12 255 -1;\nAction: "), whose words the tokenizer must know.
+PROMPT_TEXT = {"pi05_force": ["Task , State : ; Action", " ".join(str(b) for b in range(-1, 256))]}
+
+
 def tokenizer_argv(plan: Plan, layout: Layout) -> list[str]:
     datasets = [arg for task in plan.tasks for arg in ("--dataset-root", str(layout.dataset(task)))]
-    return [str(BIN / "force-adapter-build-tokenizer"), *datasets, "--output", str(layout.tokenizer)]
+    extra = [arg for text in PROMPT_TEXT.get(plan.policy_type, []) for arg in ("--extra-text", text)]
+    return [str(BIN / "force-adapter-build-tokenizer"), *datasets, *extra, "--output", str(layout.tokenizer)]
 
 
 def train_argv(plan: Plan, layout: Layout, task: str, fusion: str, device: str) -> list[str]:

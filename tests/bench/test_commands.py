@@ -61,3 +61,13 @@ def test_recording_uses_the_plan_seed_and_size():
     f = dict(zip(record_argv(PLAN, LAYOUT, "press_pump")[1::2], record_argv(PLAN, LAYOUT, "press_pump")[2::2]))
     assert f == {"--task": "press_pump", "--episodes": "3", "--root": "/o/data/press_pump", "--seed": "7",
                  "--image-size": "48", "--repo-id": "local/forcesim_press_pump"}  # fmt: skip
+
+
+def test_the_tokenizer_covers_pi05s_digitized_state_only_for_pi05():
+    from force_adapter_bench.commands import tokenizer_argv
+    from force_adapter_bench.plan import load_plan
+
+    assert "--extra-text" not in tokenizer_argv(PLAN, LAYOUT)
+    argv = tokenizer_argv(load_plan("hosts_pi05"), LAYOUT)
+    texts = [argv[i + 1] for i, arg in enumerate(argv) if arg == "--extra-text"]
+    assert texts[0] == "Task , State : ; Action" and texts[1].split() == [str(b) for b in range(-1, 256)]

@@ -16,6 +16,13 @@ def test_the_shipped_plans_load_and_keep_evaluation_seeds_apart_from_recorded_on
         assert plan.eval.seed >= plan.record.seed + 3 * plan.record.episodes
 
 
+def test_the_host_plans_run_one_task_without_and_with_the_adapter_on_each_new_host():
+    for name, policy_type in (("hosts_pi05", "pi05_force"), ("hosts_smolvla", "smolvla_force")):
+        plan = load_plan(name)
+        assert (plan.policy_type, plan.tasks, plan.fusions) == (policy_type, ("press_pump",), ("none", "fvlmoe"))
+        assert plan.eval.episodes >= 50 and plan.eval.seed >= plan.record.seed + 3 * plan.record.episodes
+
+
 def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_generalization():
     plan = parse_plan(MINIMAL + "[eval]\ngeneralization = true\nnoisy_sensor = {force_noise = 0.5}\n")
     assert plan.conditions("press_pump", "none") == [NOMINAL, "variant_high", "variant_occluded", NOISY_SENSOR]
@@ -45,7 +52,20 @@ def test_bad_plans_are_refused_naming_the_field(text, message):
 
 
 def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
-    with pytest.raises(ValueError, match=r"unknown plan 'nope'; shipped plans: \['demo', 'paper'"):
+    with pytest.raises(ValueError, match=r"unknown plan 'nope'; shipped plans: \['demo', 'hosts_pi05', 'hosts_smolvla', 'paper'"):
         load_plan("nope")
     with pytest.raises(FileNotFoundError, match="does not exist"):
         load_plan(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize("name", ["demo", "paper", "hosts_pi05", "hosts_smolvla"])
+def test_each_shipped_plans_policy_fields_build_its_policy_type(name):
+    import lerobot_policy_pi05_force  # noqa: F401  (registers the types, as LeRobot's plugin discovery does)
+    import lerobot_policy_pi0_force  # noqa: F401
+    import lerobot_policy_smolvla_force  # noqa: F401
+    from lerobot.configs import PreTrainedConfig
+
+    plan = load_plan(name)
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in plan.train.policy.items()}
+    config = PreTrainedConfig.get_choice_class(plan.policy_type)(device="cpu", **fields)
+    assert config.type == plan.policy_type and config.chunk_size == plan.train.policy["chunk_size"]

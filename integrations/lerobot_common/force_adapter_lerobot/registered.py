@@ -112,12 +112,15 @@ class RegisteredForcePolicy:
             super()._validate_peft_config(peft_config)
 
     def wrap_with_peft(self, peft_config=None, peft_cli_overrides: dict | None = None):
-        """LeRobot's PEFT wrapping, with the adapter's modules always trained in full and saved.
+        """LeRobot's PEFT wrapping, with the adapter's modules always trained in full and saved, and the
+        checkpoint this policy was loaded from recorded as the LoRA checkpoint's base model.
 
         ``--peft.full_training_modules`` adds to them instead of replacing them.
         """
         if peft_config is not None:
             peft_config = with_adapter_trained(peft_config, self)
+        if self.loaded_from is not None:  # the base PEFT records (LeRobot reads config.pretrained_path, cleared)
+            self.name_or_path = self.loaded_from
         overrides = dict(peft_cli_overrides or {})
         given = overrides.get("full_training_modules") or []
         overrides["full_training_modules"] = with_required(self.host.full_training_modules(self), given)

@@ -111,4 +111,4 @@ def test_the_pipeline_saves_the_policys_state_size():
     install_tokenizer()
     pre, _ = make_pi0_force_pre_post_processors(force_config(), STATS)
     step = next(s for s in pre.steps if isinstance(s, ForceShapeProcessorStep))
-    assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5}
+    assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5, "time_steps": None}

@@ -116,6 +116,9 @@ def test_state_concat_writes_the_normalized_force_into_the_prompt_beside_the_sta
 def test_lora_training_targets_pi05s_own_modules(assets):
     output = assets["root"] / "lora"
     run(train_args(assets, output, "--peft.method_type=LORA", "--peft.r=4", "--steps=2"), assets["root"])
-    saved = load_file(output / "checkpoints" / "000002" / "pretrained_model" / "adapter_model.safetensors")
+    checkpoint = output / "checkpoints" / "000002" / "pretrained_model"
+    saved = load_file(checkpoint / "adapter_model.safetensors")
+    base = json.loads((checkpoint / "adapter_config.json").read_text())["base_model_name_or_path"]
+    assert base == str(assets["pi05"])  # what lerobot-eval rebuilds the base policy from
     assert any(".time_mlp_in.lora_A" in key for key in saved) and any(".gemma_expert." in key for key in saved)
     assert saved["base_model.model.model.force_adapter.out_proj.weight"].abs().sum() > 0
