@@ -3,7 +3,8 @@
 import pytest
 import torch
 from lerobot.configs.types import NormalizationMode
-from lerobot_policy_pi0_force.processor_pi0_force import ForceShapeProcessorStep, make_pi0_force_pre_post_processors
+from force_adapter_lerobot.processor import ForceShapeProcessorStep
+from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from offline_assets import install_tokenizer
 from test_modeling_pi0_force import force_config
 
@@ -110,4 +111,4 @@ def test_the_pipeline_saves_the_policys_state_size():
     install_tokenizer()
     pre, _ = make_pi0_force_pre_post_processors(force_config(), STATS)
     step = next(s for s in pre.steps if isinstance(s, ForceShapeProcessorStep))
-    assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5}
+    assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5, "time_steps": None}
