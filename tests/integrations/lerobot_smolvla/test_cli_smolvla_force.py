@@ -25,17 +25,20 @@ def assets(tmp_path_factory) -> dict:
     return {"root": root, "dataset": root / "dataset", "smolvla": root / "smolvla", "base": base}
 
 
-@pytest.fixture(scope="module")
-def trained(assets):
-    output = assets["root"] / "run"
-    log = run([
+def train_args(assets: dict, output, *extra: str) -> list[str]:
+    return [
         str(BIN / "lerobot-train"), "--policy.type=smolvla_force", *cli_size_args("smolvla"),
         f"--policy.pretrained_path={assets['smolvla']}", "--policy.push_to_hub=false",
         "--dataset.repo_id=local/force_tiny", f"--dataset.root={assets['dataset']}",
         "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
-        "--wandb.enable=false", f"--output_dir={output}",
-    ], assets["root"])  # fmt: skip
-    return output, log
+        "--wandb.enable=false", f"--output_dir={output}", *extra,
+    ]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trained(assets):
+    output = assets["root"] / "run"
+    return output, run(train_args(assets, output), assets["root"])
 
 
 def test_lerobot_train_starts_from_the_smolvla_checkpoint_and_trains_the_adapter(trained, assets):
@@ -70,3 +73,15 @@ def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
          "--env.discover_packages_path=force_test_env", "--eval.n_episodes=1", "--eval.batch_size=1",
          "--policy.device=cpu", f"--output_dir={output}"], assets["root"])  # fmt: skip
     assert json.loads((output / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+
+
+def test_two_process_ddp_under_accelerate_launch(assets):
+    output = assets["root"] / "ddp"
+    args = [a for a in train_args(assets, output, "--steps=2") if not a.startswith(("--batch_size", "--steps=4"))]
+    launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
+              "--mixed_precision=no", "--dynamo_backend=no", "-m", "lerobot.scripts.lerobot_train", *args[1:],
+              "--batch_size=1"]  # fmt: skip
+    log = run(launch, assets["root"])
+    assert "Effective batch size: 1 x 2 = 2" in log and len([line for line in log.splitlines() if " step:" in line]) == 2
+    weights = load_file(output / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors")
+    assert weights["model.force_adapter.out_proj.weight"].abs().sum() > 0

@@ -1,0 +1,44 @@
+"""Real-time chunking (RTC) through the split pass, on every LeRobot host: a fresh wrap still equals
+the base with RTC's guidance on, and a trained adapter's force still reaches the guided chunk."""
+
+import pytest
+import torch
+from force_adapter_lerobot.testing import CHUNK, tiny_batch
+from lerobot.policies.rtc.configuration_rtc import RTCConfig
+from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+from lerobot_policy_pi0_force.testing import tiny_config as pi0_config
+from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Policy
+from lerobot_policy_pi05_force.testing import tiny_config as pi05_config
+from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
+from lerobot_policy_smolvla_force.testing import tiny_config as smolvla_config
+
+from force_adapter import ForceAdapterConfig, wrap_policy
+
+HOSTS = {"pi0": (SizedPI0Policy, pi0_config), "pi05": (SizedPI05Policy, pi05_config),
+         "smolvla": (SizedSmolVLAPolicy, smolvla_config)}  # fmt: skip
+
+
+def make(host: str) -> torch.nn.Module:
+    policy_class, config = HOSTS[host]
+    torch.manual_seed(0)
+    policy = policy_class(config(rtc_config=RTCConfig(execution_horizon=3)))
+    assert policy.supports_rtc() and policy._rtc_enabled()
+    return policy.eval()
+
+
+def guided_chunk(policy, batch) -> torch.Tensor:
+    left_over = torch.linspace(-1, 1, 3 * CHUNK * 8).reshape(3, CHUNK, 8)  # the previous chunk, padded width
+    torch.manual_seed(1)
+    return policy.predict_action_chunk(batch, inference_delay=2, prev_chunk_left_over=left_over, execution_horizon=3)
+
+
+@pytest.mark.parametrize("host", sorted(HOSTS))
+def test_rtc_guided_chunks_of_a_fresh_wrap_equal_the_base_and_read_the_force(host):
+    batch = tiny_batch()
+    base = guided_chunk(make(host), batch)
+    torch.manual_seed(1)
+    assert not torch.allclose(make(host).predict_action_chunk(batch), base)  # the guidance did act
+    assert torch.equal(guided_chunk(wrap_policy(make(host)), batch), base)
+    active = wrap_policy(make(host), ForceAdapterConfig(zero_init_output=False, num_experts=2))
+    pushed = {**batch, "observation.force": batch["observation.force"] + 1.0}
+    assert not torch.allclose(guided_chunk(active, batch), guided_chunk(active, pushed))
