@@ -121,7 +121,9 @@ class Host:
 def _paligemma_inputs(policy, batch: dict, state: bool) -> tuple:
     images, img_masks = policy._preprocess_images(batch)
     tokens, masks = batch["observation.language.tokens"], batch["observation.language.attention_mask"]
-    return (images, img_masks, tokens, masks, policy.prepare_state(batch)) if state else (images, img_masks, tokens, masks)
+    return (
+        (images, img_masks, tokens, masks, policy.prepare_state(batch)) if state else (images, img_masks, tokens, masks)
+    )
 
 
 def _smolvla_inputs(policy, batch: dict) -> tuple:
@@ -145,7 +147,9 @@ def _on_cpu(config_class, policy_class, image: int, **fields) -> tuple[PreTraine
 
 
 PALIGEMMA_FULL = "gemma_2b + gemma_300m, SigLIP-so400m, 3 cameras x 224 px, chunk 50, 10 denoising steps, batch 1"
-PALIGEMMA_MEDIUM_TEXT = "18 layers, 8 heads, quarter widths (VLM 512, expert 256, SigLIP 288 x 27 layers), 2 cameras x 224 px"
+PALIGEMMA_MEDIUM_TEXT = (
+    "18 layers, 8 heads, quarter widths (VLM 512, expert 256, SigLIP 288 x 27 layers), 2 cameras x 224 px"
+)
 HOSTS = {
     "pi0": Host(
         lambda: _full(PI0Config, PI0Policy, 224),

@@ -110,6 +110,8 @@ def print_summary(plan, layout: Layout, report: Path) -> None:
     for fusion in plan.fusions:
         print(f"{fusion:<{width + 2}}" + "".join(f"{rate(cells.get((t, fusion, 'nominal'))):>22}" for t in plan.tasks))
     print(f"\nreport: {report}\nplot:   {layout.results / 'success_rate.png'}")
-    videos = sorted((c["condition"] != "nominal", c["fusion"] != "fvlmoe", c["video"]) for c in cells.values() if c.get("video"))
+    videos = sorted(
+        (c["condition"] != "nominal", c["fusion"] != "fvlmoe", c["video"]) for c in cells.values() if c.get("video")
+    )
     if videos:
         print(f"video:  {layout.results / videos[0][-1]}")

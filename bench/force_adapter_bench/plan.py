@@ -94,7 +94,9 @@ def load_plan(name_or_path: str | Path) -> Plan:
     else:
         shipped = resources.files(__package__) / "plans" / f"{name_or_path}.toml"
         if not shipped.is_file():
-            raise ValueError(f"unknown plan {str(name_or_path)!r}; shipped plans: {shipped_plans()}, or give a .toml file")
+            raise ValueError(
+                f"unknown plan {str(name_or_path)!r}; shipped plans: {shipped_plans()}, or give a .toml file"
+            )
         text = shipped.read_text()
     return parse_plan(text)
 
@@ -182,7 +184,9 @@ def _validate(plan: Plan) -> None:
     sensor_fields = {f.name for f in fields(SensorModel)}
     for name, value in plan.eval.noisy_sensor.items():
         if name not in sensor_fields:
-            raise ValueError(f"plan: eval.noisy_sensor has unknown key {name!r}; SensorModel fields: {sorted(sensor_fields)}")
+            raise ValueError(
+                f"plan: eval.noisy_sensor has unknown key {name!r}; SensorModel fields: {sorted(sensor_fields)}"
+            )
         _typed(f"eval.noisy_sensor.{name}", value, float)
     recorded = range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes)
     evaluated = range(plan.eval.seed, plan.eval.seed + plan.eval.episodes)

@@ -118,8 +118,10 @@ def _sensitivity(plan: Plan, cells: dict) -> list[str]:
 
 
 def _measures(plan: Plan, cells: dict) -> list[str]:
-    head = ("| task | policy | success | mean contact force (N) | peak force (N): mean / max | time to success (s) "
-            "| task measure |")
+    head = (
+        "| task | policy | success | mean contact force (N) | peak force (N): mean / max | time to success (s) "
+        "| task measure |"
+    )
     lines = ["## Forces and task measures, default variant", "", head, "|---|---|---|---|---|---|---|"]
     for task in plan.tasks:
         for fusion in plan.fusions:

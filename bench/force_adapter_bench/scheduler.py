@@ -90,8 +90,13 @@ def run_stages(stages: list[Stage], jobs: int, runner: ProcessRunner, progress: 
             raise ValueError(f"stage {stage.name} needs unknown stages {missing}")
     kinds = list(dict.fromkeys(stage.kind for stage in stages))
     bars = {
-        kind: tqdm(total=sum(s.kind == kind for s in stages), desc=f"{kind:>9}", disable=not progress, position=i,
-                   bar_format="{desc}: {n_fmt}/{total_fmt} stages |{bar:20}| {elapsed}")
+        kind: tqdm(
+            total=sum(s.kind == kind for s in stages),
+            desc=f"{kind:>9}",
+            disable=not progress,
+            position=i,
+            bar_format="{desc}: {n_fmt}/{total_fmt} stages |{bar:20}| {elapsed}",
+        )
         for i, kind in enumerate(kinds)
     }
     done: set[str] = set()

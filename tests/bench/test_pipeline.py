@@ -67,6 +67,7 @@ def test_stages_run_after_what_they_need_and_at_most_jobs_at_once():
             with lock:
                 active[0] -= 1
                 order.append(name)
+
         return run
 
     stages = [Stage("a", work("a")), Stage("b", work("b")), Stage("c", work("c"), needs=("a", "b")),

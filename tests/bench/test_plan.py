@@ -52,7 +52,9 @@ def test_bad_plans_are_refused_naming_the_field(text, message):
 
 
 def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
-    with pytest.raises(ValueError, match=r"unknown plan 'nope'; shipped plans: \['demo', 'hosts_pi05', 'hosts_smolvla', 'paper'"):
+    with pytest.raises(
+        ValueError, match=r"unknown plan 'nope'; shipped plans: \['demo', 'hosts_pi05', 'hosts_smolvla', 'paper'"
+    ):
         load_plan("nope")
     with pytest.raises(FileNotFoundError, match="does not exist"):
         load_plan(tmp_path / "missing.toml")
@@ -60,8 +62,8 @@ def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
 
 @pytest.mark.parametrize("name", ["demo", "paper", "hosts_pi05", "hosts_smolvla"])
 def test_each_shipped_plans_policy_fields_build_its_policy_type(name):
-    import lerobot_policy_pi05_force  # noqa: F401  (registers the types, as LeRobot's plugin discovery does)
     import lerobot_policy_pi0_force  # noqa: F401
+    import lerobot_policy_pi05_force  # noqa: F401  (registers the types, as LeRobot's plugin discovery does)
     import lerobot_policy_smolvla_force  # noqa: F401
     from lerobot.configs import PreTrainedConfig
 

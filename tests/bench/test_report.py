@@ -58,14 +58,20 @@ def test_the_verdict_says_when_a_policy_does_not_use_force():
         "**not using force**"
     )
     assert sensitivity_verdict(nominal, cell("p", "fvlmoe", "z", 2, 20), None) == "uses force"
-    assert sensitivity_verdict(nominal, cell("p", "fvlmoe", "z", 19, 20), None).startswith("inconclusive: success drops by 5")
+    assert sensitivity_verdict(nominal, cell("p", "fvlmoe", "z", 19, 20), None).startswith(
+        "inconclusive: success drops by 5"
+    )
 
 
 def test_the_report_renders_the_tables_and_the_plots(tmp_path):
     zero = cell("press_pump", "fvlmoe", "force_zero", 0)
     zero["wilson95"][0] = 1e-17  # a bound a hair past the rate, as rounding left in early result files
-    cells = [cell("press_pump", "none", "nominal", 1), cell("press_pump", "fvlmoe", "nominal", 4), zero,
-             cell("press_pump", "fvlmoe", "force_replay", 1)]
+    cells = [
+        cell("press_pump", "none", "nominal", 1),
+        cell("press_pump", "fvlmoe", "nominal", 4),
+        zero,
+        cell("press_pump", "fvlmoe", "force_replay", 1),
+    ]
     for c in cells:
         (tmp_path / "cells").mkdir(exist_ok=True)
         (tmp_path / "cells" / f"{c['task']}__{c['fusion']}__{c['condition']}.json").write_text(json.dumps(c))
@@ -91,8 +97,9 @@ def test_a_partial_report_says_so(tmp_path):
 
 
 def test_equal_successes_are_ranked_as_a_tie():
-    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "state_concat", "fvlmoe"]\n'
-                      '[eval]\nepisodes = 4\n')
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "state_concat", "fvlmoe"]\n[eval]\nepisodes = 4\n'
+    )
     cells = {(c["task"], c["fusion"], c["condition"]): c for c in
              (cell("press_pump", "none", "nominal", 0), cell("press_pump", "state_concat", "nominal", 1),
               cell("press_pump", "fvlmoe", "nominal", 1))}  # fmt: skip

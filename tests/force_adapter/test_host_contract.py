@@ -24,13 +24,25 @@ CASES = {"toy": toy_case} | {point.name: point.load() for point in entry_points(
 ACTIVE = ForceAdapterConfig(zero_init_output=False, num_experts=2)
 
 
+def trained_lora(policy):
+    """Rank-2 LoRA on ``policy`` with its B matrices drawn (PEFT starts them at zero: LoRA a no-op)."""
+    model = apply_lora(policy, r=2)
+    with torch.no_grad():
+        for name, param in model.named_parameters():
+            if "lora_B" in name:
+                param.normal_(std=0.1)
+    return model
+
+
 @pytest.fixture(params=sorted(CASES))
 def case(request) -> HostCase:
     return CASES[request.param]()
 
 
 def test_the_installed_integrations_bring_their_cases():
-    assert {"lerobot_pi0", "lerobot_pi05", "lerobot_smolvla"} <= set(CASES)  # installed by the set-up: else the suite shrinks
+    assert {"lerobot_pi0", "lerobot_pi05", "lerobot_smolvla"} <= set(
+        CASES
+    )  # installed by the set-up: else the suite shrinks
 
 
 @pytest.mark.parametrize("injection", ["suffix_embeddings", "expert_output"])
@@ -107,11 +119,7 @@ def test_bad_requests_and_inputs_are_refused_naming_what_is_wrong(case):
 
 
 def test_lora_round_trips_through_its_checkpoint(case, tmp_path):
-    model = apply_lora(wrap_policy(case.make_policy(0), ACTIVE), r=2)
-    with torch.no_grad():
-        for name, param in model.named_parameters():
-            if "lora_B" in name:
-                param.normal_(std=0.1)
+    model = trained_lora(wrap_policy(case.make_policy(0), ACTIVE))
     batch = case.make_batch()
     expected = case.actions(model, batch)
     save_lora(model, tmp_path)
@@ -133,11 +141,7 @@ def test_lora_default_targets_name_modules_the_policy_has_and_merge_keeps_its_ac
     else:
         matched = [name for name in names if any(name == t or name.endswith(f".{t}") for t in targets)]
     assert len(matched) >= 2
-    model = apply_lora(policy, r=2)
-    with torch.no_grad():
-        for name, param in model.named_parameters():
-            if "lora_B" in name:
-                param.normal_(std=0.1)
+    model = trained_lora(policy)
     batch = case.make_batch()
     expected = case.actions(model, batch)
     merged = merge_lora(model)

@@ -50,7 +50,9 @@ def test_bad_requests_are_refused_with_what_to_do():
         wrap_policy(wrapped)
     with pytest.raises(ValueError, match="is not wrapped with a force adapter; nothing to unwrap"):
         unwrap_policy(toy())
-    with pytest.raises(TypeError, match=r"unsupported policy class torch.nn.modules.linear.Linear; registered hosts: \["):
+    with pytest.raises(
+        TypeError, match=r"unsupported policy class torch.nn.modules.linear.Linear; registered hosts: \["
+    ):
         wrap_policy(nn.Linear(2, 2))
     with pytest.raises(ValueError, match="the toy host supports fusion='fvlmoe' only, got 'none'"):
         wrap_policy(toy(), ForceAdapterConfig(fusion="none"))

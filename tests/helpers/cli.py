@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import torch
 
 BIN = Path(sys.executable).parent
 HELPERS = Path(__file__).parent
@@ -21,4 +24,23 @@ def run(args: list[str], cwd: Path, expect_ok: bool = True) -> str:
         raise AssertionError(f"{' '.join(args[:3])} failed ({done.returncode}):\n{log[-4000:]}")
     if not expect_ok and done.returncode == 0:
         raise AssertionError(f"{' '.join(args[:3])} unexpectedly succeeded")
+    return log
+
+
+def assert_resumes_exactly(output: Path, root: Path) -> str:
+    """Resume ``output``'s 4-step run from its step-2 checkpoint in a copy; its step-4 weights must equal
+    the uninterrupted run's bit for bit. Returns the resumed run's log."""
+    from safetensors.torch import load_file
+
+    resumed = root / f"{output.name}_resumed"
+    shutil.copytree(output, resumed, symlinks=True)
+    shutil.rmtree(resumed / "checkpoints" / "000004")
+    (resumed / "checkpoints" / "last").unlink()
+    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
+    log = run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"], root)
+    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    assert uninterrupted.keys() == continued.keys()
+    different = [key for key, value in uninterrupted.items() if not torch.equal(value, continued[key])]
+    assert not different, different[:5]
     return log

@@ -13,13 +13,14 @@ from lerobot.policies.pi0.processor_pi0 import make_pi0_pre_post_processors
 from lerobot.policies.pi05.processor_pi05 import make_pi05_pre_post_processors
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.policies.smolvla.processor_smolvla import make_smolvla_pre_post_processors
-from force_adapter_lerobot.paligemma_backbone import TINY_SIZES as PALIGEMMA_TINY
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Policy
 from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Config, SizedPI05Policy
 from lerobot_policy_smolvla_force.sized_smolvla import TINY_SIZES as SMOLVLA_TINY
 from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig, SizedSmolVLAPolicy
 from tokenizers import Tokenizer, models, pre_tokenizers
 from transformers import PreTrainedTokenizerFast
+
+from force_adapter_lerobot.paligemma_backbone import TINY_SIZES as PALIGEMMA_TINY
 
 # The tokenizers the hosts' processors ask for, with the model type of the config.json beside them.
 TOKENIZER_REPOS = {"google/paligemma-3b-pt-224": "paligemma", "HuggingFaceTB/SmolVLM2-500M-Video-Instruct": "smolvlm"}

@@ -8,13 +8,12 @@ import json
 
 import draccus
 import pytest
+from cli import BIN, run
 from lerobot.envs.factory import make_env
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.sensor import SensorModel
-
-from cli import BIN, run
 from offline_assets import cli_size_args, install_tokenizer
 
 

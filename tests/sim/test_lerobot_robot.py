@@ -30,6 +30,7 @@ def expert_episode(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, monkeypatch):
     from lerobot.configs.dataset import DatasetRecordConfig
     from lerobot.scripts.lerobot_record import RecordConfig, record
+
     from force_adapter_lerobot.convert_force_dataset import split_force
 
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))

@@ -15,13 +15,14 @@ every denoising step. What is generic lives here; a host adds its model's ``forw
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import ClassVar
 
 import torch
 from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
+from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.factory import get_policy_class
 from lerobot.utils.constants import OBS_LANGUAGE_TOKENS
 from safetensors.torch import load_file
@@ -81,6 +82,21 @@ class ForceAwareModel:
             return out
         return out + guidance.to(out.dtype)
 
+    def _denoise(self, velocity: Callable[[Tensor, Tensor], Tensor], noise: Tensor, num_steps: int, **kwargs) -> Tensor:
+        """The base's Euler integration of ``velocity(x_t, t)`` from ``noise`` [b, H, A], with its RTC
+        guidance when enabled (``kwargs``: RTC's ``inference_delay``, ``prev_chunk_left_over``,
+        ``execution_horizon``)."""
+        return euler_integrate(
+            velocity,
+            noise,
+            num_steps,
+            rtc_processor=self.rtc_processor,
+            rtc_enabled=self._rtc_enabled(),
+            inference_delay=kwargs.get("inference_delay"),
+            prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
+            execution_horizon=kwargs.get("execution_horizon"),
+        )
+
 
 class ForceAwarePolicy:
     """Mixin for a policy: reads ``batch[force_key]``, passes it to the model, reports the router losses.
@@ -138,8 +154,12 @@ class ForceAwarePolicy:
     def _check_finite(self, actions: Tensor, batch: dict[str, Tensor]) -> None:
         if not bool(torch.isfinite(actions).all()):
             force = batch.get(self.force_adapter_config.force_key)
-            largest = f"; the largest |force| value is {force.abs().max().item():.3g}" if isinstance(force, Tensor) else ""
-            raise ValueError(f"the predicted actions are not finite{largest}: check the force reading and its normalization")
+            largest = (
+                f"; the largest |force| value is {force.abs().max().item():.3g}" if isinstance(force, Tensor) else ""
+            )
+            raise ValueError(
+                f"the predicted actions are not finite{largest}: check the force reading and its normalization"
+            )
 
     def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
         """The base policy's files plus ``force_adapter.json``; a wrapped base policy is saved with its

@@ -15,7 +15,7 @@ from lerobot.policies.pi_gemma import PaliGemmaForConditionalGenerationWithPiGem
 from torch import nn
 from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
 
-from force_adapter import ConfigError
+from force_adapter import ConfigError, HostSpec
 from force_adapter.config import check_positive_int
 
 NUM_HEADS = 8  # hard-coded in LeRobot's joint attention (compute_layer_complete)
@@ -90,6 +90,16 @@ def model_sizes(backbone: nn.Module) -> dict[str, int]:
         "vision_heads": vision.num_attention_heads, "vision_patch_size": vision.patch_size,
         "vocab_size": text.vocab_size,
     }  # fmt: skip
+
+
+def paligemma_spec(policy: nn.Module) -> HostSpec:
+    """A pi0 or pi05 policy's widths (VLM text width, expert width) and chunk size."""
+    backbone = policy.model.paligemma_with_expert
+    return HostSpec(
+        vlm_width=backbone.paligemma.config.text_config.hidden_size,
+        expert_width=backbone.gemma_expert.config.hidden_size,
+        chunk_size=policy.config.chunk_size,
+    )
 
 
 def build_backbone(backbone: nn.Module, config: PaliGemmaSizes, expert_adarms: bool) -> None:

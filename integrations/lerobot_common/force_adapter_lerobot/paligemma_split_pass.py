@@ -25,7 +25,9 @@ from lerobot.policies.common.vla_utils import make_att_2d_masks, prepare_attenti
 from torch import Tensor, nn
 
 KeyValue = tuple[Tensor, Tensor]  # ([b, h, p, c], [b, h, p, c]) after rotary embedding
-PaliGemmaModel = nn.Module  # PI0Pytorch or PI05Pytorch: ``paligemma_with_expert`` and ``gradient_checkpointing_enabled``
+PaliGemmaModel = (
+    nn.Module
+)  # PI0Pytorch or PI05Pytorch: ``paligemma_with_expert`` and ``gradient_checkpointing_enabled``
 
 
 class _KeyValueTap:
@@ -83,7 +85,9 @@ def use_eager_attention(model: PaliGemmaModel) -> None:
     pwe.gemma_expert.model.config._attn_implementation = "eager"
 
 
-def run_prefix(model: PaliGemmaModel, embs: Tensor, pad_masks: Tensor, att_masks: Tensor) -> tuple[Tensor, list[KeyValue]]:
+def run_prefix(
+    model: PaliGemmaModel, embs: Tensor, pad_masks: Tensor, att_masks: Tensor
+) -> tuple[Tensor, list[KeyValue]]:
     """VLM over the prefix ``embs`` [b, p, d]: its final-norm output [b, p, d] and per-layer keys/values."""
     language_model = model.paligemma_with_expert.paligemma.model.language_model
     mask = prepare_attention_masks_4d(make_att_2d_masks(pad_masks, att_masks))

@@ -1,8 +1,9 @@
-"""The force's processor step and statistics check, for every force-aware policy type's pipelines.
+"""The force's processor steps and statistics check, and the steps every type's pipeline builds alike.
 
 Each type's factory runs its base policy's pipeline with `ForceShapeProcessorStep` after the
 batching step (LeRobot's batching step leaves ``observation.force`` unbatched) and checks with
-`check_force_stats` that the dataset's statistics can normalize the force.
+`check_force_stats` that the dataset's statistics can normalize the force; `prompt_tokenizer` and
+`relative_action_steps` build the steps whose settings come from the config in every host.
 """
 
 from __future__ import annotations
@@ -13,7 +14,13 @@ from typing import Any
 
 import torch
 from lerobot.configs.types import NormalizationMode
-from lerobot.processor import ObservationProcessorStep, ProcessorStepRegistry
+from lerobot.processor import (
+    AbsoluteActionsProcessorStep,
+    ObservationProcessorStep,
+    ProcessorStepRegistry,
+    RelativeActionsProcessorStep,
+    TokenizerProcessorStep,
+)
 from lerobot.utils.constants import OBS_STATE
 
 logger = logging.getLogger(__name__)
@@ -65,7 +72,9 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
             return {**observation, self.key: force.unsqueeze(0)}
         with_time = self.time_steps is not None and force.ndim == 3 and force.shape[1:] == (self.time_steps, self.dim)
         if not with_time and (force.ndim != 2 or force.shape[1] != self.dim):
-            shapes = f"[{self.dim}] or [B, {self.dim}]" + (f" or [B, {self.time_steps}, {self.dim}]" if self.time_steps else "")
+            shapes = f"[{self.dim}] or [B, {self.dim}]" + (
+                f" or [B, {self.time_steps}, {self.dim}]" if self.time_steps else ""
+            )
             raise ValueError(f"observation {self.key!r} must have shape {shapes}, got {list(force.shape)}")
         return observation
 
@@ -89,10 +98,14 @@ class ForceIntoStateProcessorStep(ObservationProcessorStep):
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         if self.key not in observation:
-            raise KeyError(f"fusion='state_concat' appends {self.key!r} to the state, but the observation has only {sorted(observation)}")
+            raise KeyError(
+                f"fusion='state_concat' appends {self.key!r} to the state, but the observation has only {sorted(observation)}"
+            )
         state, force = observation[OBS_STATE], observation[self.key]
         if state.shape[:-1] != force.shape[:-1]:
-            raise ValueError(f"{OBS_STATE!r} {list(state.shape)} and {self.key!r} {list(force.shape)} differ in their batch shape")
+            raise ValueError(
+                f"{OBS_STATE!r} {list(state.shape)} and {self.key!r} {list(force.shape)} differ in their batch shape"
+            )
         return {**observation, OBS_STATE: torch.cat([state, force.to(state.dtype)], dim=-1)}
 
     def get_config(self) -> dict[str, Any]:
@@ -134,3 +147,20 @@ def force_shape_step(config: Any, dataset_stats: dict[str, dict[str, Any]] | Non
         key=adapter.force_key, dim=adapter.force_dim, state_dim=state.shape[0] if state else None,
         time_steps=len(steps) if steps is not None else None,
     )  # fmt: skip
+
+
+def prompt_tokenizer(config: Any, padding: str = "max_length") -> TokenizerProcessorStep:
+    """The prompt's tokenizer step, with the config's ``tokenizer`` (a hub id or a local folder)."""
+    return TokenizerProcessorStep(
+        tokenizer_name=config.tokenizer, max_length=config.tokenizer_max_length, padding_side="right", padding=padding
+    )
+
+
+def relative_action_steps(config: Any) -> tuple[RelativeActionsProcessorStep, AbsoluteActionsProcessorStep]:
+    """The paired steps that make actions relative before the model and absolute after it (pi0, pi05)."""
+    relative = RelativeActionsProcessorStep(
+        enabled=config.use_relative_actions,
+        exclude_joints=config.relative_exclude_joints,
+        action_names=config.action_feature_names,
+    )
+    return relative, AbsoluteActionsProcessorStep(enabled=config.use_relative_actions, relative_step=relative)

@@ -54,7 +54,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--dataset-root", type=Path, action="append", default=[], help="a dataset (repeatable)")
     parser.add_argument("--extra-text", action="append", default=[], help="more text to cover (repeatable)")
     parser.add_argument("--output", type=Path, required=True, help="folder to write the tokenizer to")
-    parser.add_argument("--max-vocab", type=int, help="fail if the vocabulary would be larger (the policy's vocab_size)")
+    parser.add_argument(
+        "--max-vocab", type=int, help="fail if the vocabulary would be larger (the policy's vocab_size)"
+    )
     args = parser.parse_args(argv)
     if not args.dataset_root and not args.extra_text:
         parser.error("give at least one --dataset-root or --extra-text")

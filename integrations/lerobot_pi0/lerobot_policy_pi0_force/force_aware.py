@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.common.vla_utils import pad_vector
 from lerobot.policies.pi0.modeling_pi0 import PI0Policy, PI0Pytorch
 from lerobot.utils.constants import OBS_STATE
@@ -67,15 +66,11 @@ class ForceAwarePI0Model(ForceAwareModel, PI0Pytorch):
         embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks)
         prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
         guidance = self._guidance(prefix_out, pad_masks, force)
-        return euler_integrate(
+        return self._denoise(
             lambda x_t, time: self._velocity(state, x_t, time, pad_masks, keys_values, guidance),
             noise,
             num_steps,
-            rtc_processor=self.rtc_processor,
-            rtc_enabled=self._rtc_enabled(),
-            inference_delay=kwargs.get("inference_delay"),
-            prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
-            execution_horizon=kwargs.get("execution_horizon"),
+            **kwargs,
         )
 
 

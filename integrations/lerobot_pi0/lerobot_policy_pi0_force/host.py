@@ -7,7 +7,7 @@ from torch import nn
 
 from force_adapter import HostSpec
 from force_adapter_lerobot.host import LeRobotHost
-from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION
+from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION, paligemma_spec
 from force_adapter_lerobot.paligemma_split_pass import use_eager_attention
 
 from .force_aware import ForceAwarePI0Model, ForceAwarePI0Policy
@@ -27,12 +27,7 @@ class PI0Host(LeRobotHost):
     state_concat_modules = ("model.state_proj",)
 
     def spec(self, policy: PI0Policy) -> HostSpec:
-        pwe = policy.model.paligemma_with_expert
-        return HostSpec(
-            vlm_width=pwe.paligemma.config.text_config.hidden_size,
-            expert_width=pwe.gemma_expert.config.hidden_size,
-            chunk_size=policy.config.chunk_size,
-        )
+        return paligemma_spec(policy)
 
     def prepare_model(self, model: nn.Module) -> None:
         use_eager_attention(model)

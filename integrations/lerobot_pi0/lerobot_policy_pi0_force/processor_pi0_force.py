@@ -13,16 +13,13 @@ from typing import Any
 import torch
 from lerobot.policies.pi0.processor_pi0 import Pi0NewLineProcessor
 from lerobot.processor import (
-    AbsoluteActionsProcessorStep,
     PolicyAction,
     PolicyProcessorPipeline,
-    RelativeActionsProcessorStep,
-    TokenizerProcessorStep,
     make_default_policy_processor_steps,
     make_policy_processor_pipelines,
 )
 
-from force_adapter_lerobot.processor import force_shape_step
+from force_adapter_lerobot.processor import force_shape_step, prompt_tokenizer, relative_action_steps
 
 from .configuration_pi0_force import PI0ForceConfig
 
@@ -37,21 +34,10 @@ def make_pi0_force_pre_post_processors(
     """pi0's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force = force_shape_step(config, dataset_stats)
     steps = make_default_policy_processor_steps(config, dataset_stats)
-    relative = RelativeActionsProcessorStep(
-        enabled=config.use_relative_actions,
-        exclude_joints=config.relative_exclude_joints,
-        action_names=config.action_feature_names,
-    )
+    relative, absolute = relative_action_steps(config)
     # pi0's pipeline (LeRobot's make_pi0_pre_post_processors), with the tokenizer taken from the config.
-    tokenizer = TokenizerProcessorStep(
-        tokenizer_name=config.tokenizer,
-        max_length=config.tokenizer_max_length,
-        padding_side="right",
-        padding="max_length",
-    )
     return make_policy_processor_pipelines(
-        input_steps=[steps.rename_observations, steps.add_batch_dim, force, Pi0NewLineProcessor(), tokenizer,
-                     steps.to_device, relative, steps.normalize],
-        output_steps=[steps.unnormalize, AbsoluteActionsProcessorStep(enabled=config.use_relative_actions,
-                      relative_step=relative), steps.to_cpu],
+        input_steps=[steps.rename_observations, steps.add_batch_dim, force, Pi0NewLineProcessor(),
+                     prompt_tokenizer(config), steps.to_device, relative, steps.normalize],
+        output_steps=[steps.unnormalize, absolute, steps.to_cpu],
     )  # fmt: skip

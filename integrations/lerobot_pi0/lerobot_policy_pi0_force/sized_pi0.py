@@ -8,17 +8,15 @@ pi0's key names.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PaliGemmaWithExpertModel, PI0Policy, PI0Pytorch
-from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import nn
 
 from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone
-from force_adapter_lerobot.weights import refuse_force_aware
+from force_adapter_lerobot.sized import SizedPolicyMixin
 
 
 @PreTrainedConfig.register_subclass("pi0_sized")
@@ -55,28 +53,10 @@ class SizedPI0Pytorch(PI0Pytorch):
             self.forward = torch.compile(self.forward, mode=config.compile_mode)
 
 
-class SizedPI0Policy(PI0Policy):
+class SizedPI0Policy(SizedPolicyMixin, PI0Policy):
     """`PI0Policy` whose model is built from the sizes in `SizedPI0Config`."""
 
     config_class = SizedPI0Config
     name = "pi0_sized"
-
-    def __init__(self, config: SizedPI0Config, **kwargs) -> None:
-        if not isinstance(config, SizedPI0Config):
-            raise TypeError(f"SizedPI0Policy needs a SizedPI0Config, got {type(config).__name__}")
-        PreTrainedPolicy.__init__(self, config)
-        config.validate_features()
-        self.config = config
-        self.init_rtc_processor()
-        self.model = SizedPI0Pytorch(config, rtc_processor=self.rtc_processor)
-        if config.gradient_checkpointing:
-            self.model.gradient_checkpointing_enable()
-        self.model.to(config.device)
-        self.reset()
-
-    @classmethod
-    def from_pretrained(cls, pretrained_name_or_path: str | Path, **kwargs):
-        """LeRobot's loader, refusing a force-aware checkpoint (it would load without its adapter)."""
-        if cls is SizedPI0Policy:
-            refuse_force_aware(pretrained_name_or_path, "SizedPI0Policy", "lerobot_policy_pi0_force.force_aware.ForceAwarePI0Policy")
-        return super().from_pretrained(pretrained_name_or_path, **kwargs)
+    sized_model_class = SizedPI0Pytorch
+    force_loader = "lerobot_policy_pi0_force.force_aware.ForceAwarePI0Policy"

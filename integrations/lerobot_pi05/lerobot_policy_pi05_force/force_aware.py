@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.pi05.modeling_pi05 import PI05Policy, PI05Pytorch
 from torch import Tensor
 
@@ -59,15 +58,8 @@ class ForceAwarePI05Model(ForceAwareModel, PI05Pytorch):
             shape = (tokens.shape[0], self.config.chunk_size, self.config.max_action_dim)
             noise = self.sample_noise(shape, tokens.device)
         pad_masks, keys_values, guidance = self._prefix_guidance(images, img_masks, tokens, masks)
-        return euler_integrate(
-            lambda x_t, time: self._velocity(x_t, time, pad_masks, keys_values, guidance),
-            noise,
-            num_steps,
-            rtc_processor=self.rtc_processor,
-            rtc_enabled=self._rtc_enabled(),
-            inference_delay=kwargs.get("inference_delay"),
-            prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
-            execution_horizon=kwargs.get("execution_horizon"),
+        return self._denoise(
+            lambda x_t, time: self._velocity(x_t, time, pad_masks, keys_values, guidance), noise, num_steps, **kwargs
         )
 
 

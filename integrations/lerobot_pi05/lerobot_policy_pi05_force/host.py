@@ -7,7 +7,7 @@ from torch import nn
 
 from force_adapter import ForceAdapterConfig, HostSpec
 from force_adapter_lerobot.host import LeRobotHost, refuse_fusion
-from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION
+from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION, paligemma_spec
 from force_adapter_lerobot.paligemma_split_pass import use_eager_attention
 
 from .configuration_pi05_force import PI05ForceConfig
@@ -28,12 +28,7 @@ class PI05Host(LeRobotHost):
     projections = ("action_in_proj", "action_out_proj", "time_mlp_in", "time_mlp_out")
 
     def spec(self, policy: PI05Policy) -> HostSpec:
-        pwe = policy.model.paligemma_with_expert
-        return HostSpec(
-            vlm_width=pwe.paligemma.config.text_config.hidden_size,
-            expert_width=pwe.gemma_expert.config.hidden_size,
-            chunk_size=policy.config.chunk_size,
-        )
+        return paligemma_spec(policy)
 
     def check_fusion(self, policy: PI05Policy, config: ForceAdapterConfig) -> None:
         """``state_concat`` only on ``pi05_force``: pi05's state exists only as prompt text that its

@@ -14,16 +14,18 @@ from typing import Any
 import torch
 from lerobot.policies.pi05.processor_pi05 import Pi05PrepareStateTokenizerProcessorStep
 from lerobot.processor import (
-    AbsoluteActionsProcessorStep,
     PolicyAction,
     PolicyProcessorPipeline,
-    RelativeActionsProcessorStep,
-    TokenizerProcessorStep,
     make_default_policy_processor_steps,
     make_policy_processor_pipelines,
 )
 
-from force_adapter_lerobot.processor import ForceIntoStateProcessorStep, force_shape_step
+from force_adapter_lerobot.processor import (
+    ForceIntoStateProcessorStep,
+    force_shape_step,
+    prompt_tokenizer,
+    relative_action_steps,
+)
 
 from .configuration_pi05_force import PI05ForceConfig
 
@@ -38,22 +40,13 @@ def make_pi05_force_pre_post_processors(
     """pi05's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force = force_shape_step(config, dataset_stats)
     steps = make_default_policy_processor_steps(config, dataset_stats)
-    relative = RelativeActionsProcessorStep(
-        enabled=config.use_relative_actions,
-        exclude_joints=config.relative_exclude_joints,
-        action_names=config.action_feature_names,
-    )
-    into_state = [ForceIntoStateProcessorStep(key=config.force_key)] if config.force_adapter.fusion == "state_concat" else []
-    tokenizer = TokenizerProcessorStep(
-        tokenizer_name=config.tokenizer,
-        max_length=config.tokenizer_max_length,
-        padding_side="right",
-        padding="max_length",
+    relative, absolute = relative_action_steps(config)
+    into_state = (
+        [ForceIntoStateProcessorStep(config.force_key)] if config.force_adapter.fusion == "state_concat" else []
     )
     return make_policy_processor_pipelines(
         input_steps=[steps.rename_observations, steps.add_batch_dim, force, relative, steps.normalize, *into_state,
-                     Pi05PrepareStateTokenizerProcessorStep(max_state_dim=config.max_state_dim), tokenizer,
-                     steps.to_device],
-        output_steps=[steps.unnormalize, AbsoluteActionsProcessorStep(enabled=config.use_relative_actions,
-                      relative_step=relative), steps.to_cpu],
+                     Pi05PrepareStateTokenizerProcessorStep(max_state_dim=config.max_state_dim),
+                     prompt_tokenizer(config), steps.to_device],
+        output_steps=[steps.unnormalize, absolute, steps.to_cpu],
     )  # fmt: skip

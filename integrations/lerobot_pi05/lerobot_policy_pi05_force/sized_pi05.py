@@ -8,18 +8,16 @@ conditioned on the time, adaRMS), so state dicts keep pi05's key names.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pi05.configuration_pi05 import PI05Config
 from lerobot.policies.pi05.modeling_pi05 import PaliGemmaWithExpertModel, PI05Policy, PI05Pytorch
-from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import nn
 
 from force_adapter import ConfigError
 from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone
-from force_adapter_lerobot.weights import refuse_force_aware
+from force_adapter_lerobot.sized import SizedPolicyMixin
 
 
 @PreTrainedConfig.register_subclass("pi05_sized")
@@ -60,28 +58,10 @@ class SizedPI05Pytorch(PI05Pytorch):
             self.forward = torch.compile(self.forward, mode=config.compile_mode)
 
 
-class SizedPI05Policy(PI05Policy):
+class SizedPI05Policy(SizedPolicyMixin, PI05Policy):
     """`PI05Policy` whose model is built from the sizes in `SizedPI05Config`."""
 
     config_class = SizedPI05Config
     name = "pi05_sized"
-
-    def __init__(self, config: SizedPI05Config, **kwargs) -> None:
-        if not isinstance(config, SizedPI05Config):
-            raise TypeError(f"SizedPI05Policy needs a SizedPI05Config, got {type(config).__name__}")
-        PreTrainedPolicy.__init__(self, config)
-        config.validate_features()
-        self.config = config
-        self.init_rtc_processor()
-        self.model = SizedPI05Pytorch(config, rtc_processor=self.rtc_processor)
-        if config.gradient_checkpointing:
-            self.model.gradient_checkpointing_enable()
-        self.model.to(config.device)
-        self.reset()
-
-    @classmethod
-    def from_pretrained(cls, pretrained_name_or_path: str | Path, **kwargs):
-        """pi05's loader, refusing a force-aware checkpoint (it would load without its adapter)."""
-        if cls is SizedPI05Policy:
-            refuse_force_aware(pretrained_name_or_path, "SizedPI05Policy", "lerobot_policy_pi05_force.force_aware.ForceAwarePI05Policy")
-        return super().from_pretrained(pretrained_name_or_path, **kwargs)
+    sized_model_class = SizedPI05Pytorch
+    force_loader = "lerobot_policy_pi05_force.force_aware.ForceAwarePI05Policy"

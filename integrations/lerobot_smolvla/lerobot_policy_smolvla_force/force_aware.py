@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.common.vla_utils import pad_vector
 from lerobot.policies.smolvla.modeling_smolvla import SmolVLAPolicy, VLAFlowMatching
 from lerobot.utils.constants import OBS_STATE
@@ -29,7 +28,9 @@ from .split_pass import run_prefix, run_suffix
 class ForceAwareSmolVLAModel(ForceAwareModel, VLAFlowMatching):
     """SmolVLA's model with the split pass; the force comes from `ForceAwareSmolVLAPolicy` per call."""
 
-    def _velocity(self, x_t: Tensor, time: Tensor, prefix_pad_masks: Tensor, cache: DynamicCache, guidance: Tensor) -> Tensor:
+    def _velocity(
+        self, x_t: Tensor, time: Tensor, prefix_pad_masks: Tensor, cache: DynamicCache, guidance: Tensor
+    ) -> Tensor:
         """The expert's velocity [b, H, A] for the noisy actions ``x_t``, with guidance injected."""
         embs, pad_masks, att_masks = self.embed_suffix(x_t, time)
         embs = self._guided_suffix(embs, guidance)
@@ -37,7 +38,9 @@ class ForceAwareSmolVLAModel(ForceAwareModel, VLAFlowMatching):
         out = self._guided_output(out[:, -self.config.chunk_size :], guidance)
         return self.action_out_proj(out.to(torch.float32))
 
-    def _prefix_guidance(self, images, img_masks, lang_tokens, lang_masks, state) -> tuple[Tensor, DynamicCache, Tensor]:
+    def _prefix_guidance(
+        self, images, img_masks, lang_tokens, lang_masks, state
+    ) -> tuple[Tensor, DynamicCache, Tensor]:
         """The prefix's pad mask, its cache, and FVLMoE's guidance from the VLM output and the force."""
         force = self._take_force()
         embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks, state=state)
@@ -58,17 +61,15 @@ class ForceAwareSmolVLAModel(ForceAwareModel, VLAFlowMatching):
     def sample_actions(self, images, img_masks, lang_tokens, lang_masks, state, noise=None, **kwargs) -> Tensor:
         """Denoise an action chunk as `VLAFlowMatching.sample_actions`; FVLMoE runs once per chunk."""
         if noise is None:
-            noise = self.sample_noise((state.shape[0], self.config.chunk_size, self.config.max_action_dim), state.device)
+            noise = self.sample_noise(
+                (state.shape[0], self.config.chunk_size, self.config.max_action_dim), state.device
+            )
         pad_masks, cache, guidance = self._prefix_guidance(images, img_masks, lang_tokens, lang_masks, state)
-        return euler_integrate(
+        return self._denoise(
             lambda x_t, time: self._velocity(x_t, time, pad_masks, cache, guidance),
             noise,
             self.config.num_steps,
-            rtc_processor=self.rtc_processor,
-            rtc_enabled=self._rtc_enabled(),
-            inference_delay=kwargs.get("inference_delay"),
-            prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
-            execution_horizon=kwargs.get("execution_horizon"),
+            **kwargs,
         )
 
 

@@ -14,12 +14,11 @@ from lerobot.processor import (
     NewLineTaskProcessorStep,
     PolicyAction,
     PolicyProcessorPipeline,
-    TokenizerProcessorStep,
     make_default_policy_processor_steps,
     make_policy_processor_pipelines,
 )
 
-from force_adapter_lerobot.processor import force_shape_step
+from force_adapter_lerobot.processor import force_shape_step, prompt_tokenizer
 
 from .configuration_smolvla_force import SmolVLAForceConfig
 
@@ -34,14 +33,8 @@ def make_smolvla_force_pre_post_processors(
     """SmolVLA's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force = force_shape_step(config, dataset_stats)
     steps = make_default_policy_processor_steps(config, dataset_stats)
-    tokenizer = TokenizerProcessorStep(
-        tokenizer_name=config.tokenizer,
-        padding=config.pad_language_to,
-        padding_side="right",
-        max_length=config.tokenizer_max_length,
-    )
     return make_policy_processor_pipelines(
-        input_steps=[steps.rename_observations, steps.add_batch_dim, force, NewLineTaskProcessorStep(), tokenizer,
-                     steps.to_device, steps.normalize],
+        input_steps=[steps.rename_observations, steps.add_batch_dim, force, NewLineTaskProcessorStep(),
+                     prompt_tokenizer(config, padding=config.pad_language_to), steps.to_device, steps.normalize],
         output_steps=[steps.unnormalize, steps.to_cpu],
     )  # fmt: skip

@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from pathlib import Path
 
 from lerobot.configs import PreTrainedConfig
-from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.policies.smolvla.configuration_smolvla import SmolVLAConfig
 from lerobot.policies.smolvla.modeling_smolvla import SmolVLAPolicy, VLAFlowMatching
 from lerobot.policies.smolvla.smolvlm_with_expert import SmolVLMWithExpertModel, get_intermediate_size
@@ -26,7 +24,7 @@ from transformers.models.smolvlm.configuration_smolvlm import SmolVLMVisionConfi
 
 from force_adapter import ConfigError
 from force_adapter.config import check_positive_int
-from force_adapter_lerobot.weights import refuse_force_aware
+from force_adapter_lerobot.sized import SizedPolicyMixin
 
 SIZE_FIELDS = (
     "vlm_width", "vlm_mlp_dim", "vlm_depth", "vlm_heads", "vlm_kv_heads", "head_dim", "vocab_size",
@@ -84,7 +82,9 @@ class SizedSmolVLAConfig(SmolVLAConfig):
                 f"image size ({self.vision_image_size}, {self.vision_image_size})"
             )
         if self.add_image_special_tokens:
-            raise ConfigError("add_image_special_tokens needs the SmolVLM processor's token ids; the sized model has none")
+            raise ConfigError(
+                "add_image_special_tokens needs the SmolVLM processor's token ids; the sized model has none"
+            )
 
     @classmethod
     def tiny(cls, **overrides) -> SizedSmolVLAConfig:
@@ -184,25 +184,12 @@ class SizedVLAFlowMatching(VLAFlowMatching):
         self.rtc_processor = rtc_processor
 
 
-class SizedSmolVLAPolicy(SmolVLAPolicy):
-    """`SmolVLAPolicy` whose model is built from the sizes in `SizedSmolVLAConfig`."""
+class SizedSmolVLAPolicy(SizedPolicyMixin, SmolVLAPolicy):
+    """`SmolVLAPolicy` whose model is built from the sizes in `SizedSmolVLAConfig` (not moved to the
+    device by its constructor, as SmolVLA's)."""
 
     config_class = SizedSmolVLAConfig
     name = "smolvla_sized"
-
-    def __init__(self, config: SizedSmolVLAConfig, **kwargs) -> None:
-        if not isinstance(config, SizedSmolVLAConfig):
-            raise TypeError(f"SizedSmolVLAPolicy needs a SizedSmolVLAConfig, got {type(config).__name__}")
-        PreTrainedPolicy.__init__(self, config)
-        config.validate_features()
-        self.config = config
-        self.init_rtc_processor()
-        self.model = SizedVLAFlowMatching(config, rtc_processor=self.rtc_processor)
-        self.reset()
-
-    @classmethod
-    def from_pretrained(cls, pretrained_name_or_path: str | Path, **kwargs):
-        """LeRobot's loader, refusing a force-aware checkpoint (it would load without its adapter)."""
-        if cls is SizedSmolVLAPolicy:
-            refuse_force_aware(pretrained_name_or_path, "SizedSmolVLAPolicy", "lerobot_policy_smolvla_force.force_aware.ForceAwareSmolVLAPolicy")
-        return super().from_pretrained(pretrained_name_or_path, **kwargs)
+    sized_model_class = SizedVLAFlowMatching
+    moves_to_device = False
+    force_loader = "lerobot_policy_smolvla_force.force_aware.ForceAwareSmolVLAPolicy"

@@ -20,7 +20,9 @@ from torch import Tensor
 from transformers import DynamicCache
 
 
-def run_prefix(model: VLAFlowMatching, embs: Tensor, pad_masks: Tensor, att_masks: Tensor) -> tuple[Tensor, DynamicCache]:
+def run_prefix(
+    model: VLAFlowMatching, embs: Tensor, pad_masks: Tensor, att_masks: Tensor
+) -> tuple[Tensor, DynamicCache]:
     """The VLM over the prefix ``embs`` [b, p, d]: its output [b, p, d] and the filled cache."""
     (output, _), cache = model.vlm_with_expert.forward(
         attention_mask=make_att_2d_masks(pad_masks, att_masks),
@@ -33,7 +35,12 @@ def run_prefix(model: VLAFlowMatching, embs: Tensor, pad_masks: Tensor, att_mask
 
 
 def run_suffix(
-    model: VLAFlowMatching, embs: Tensor, pad_masks: Tensor, att_masks: Tensor, prefix_pad_masks: Tensor, cache: DynamicCache
+    model: VLAFlowMatching,
+    embs: Tensor,
+    pad_masks: Tensor,
+    att_masks: Tensor,
+    prefix_pad_masks: Tensor,
+    cache: DynamicCache,
 ) -> Tensor:
     """The expert over the suffix ``embs`` [b, s, D] against the prefix's cache, left as it was filled."""
     batch, suffix_len = pad_masks.shape

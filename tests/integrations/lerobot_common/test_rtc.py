@@ -3,7 +3,6 @@ the base with RTC's guidance on, and a trained adapter's force still reaches the
 
 import pytest
 import torch
-from force_adapter_lerobot.testing import CHUNK, tiny_batch
 from lerobot.policies.rtc.configuration_rtc import RTCConfig
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
 from lerobot_policy_pi0_force.testing import tiny_config as pi0_config
@@ -13,6 +12,7 @@ from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
 from lerobot_policy_smolvla_force.testing import tiny_config as smolvla_config
 
 from force_adapter import ForceAdapterConfig, wrap_policy
+from force_adapter_lerobot.testing import CHUNK, tiny_batch
 
 HOSTS = {"pi0": (SizedPI0Policy, pi0_config), "pi05": (SizedPI05Policy, pi05_config),
          "smolvla": (SizedSmolVLAPolicy, smolvla_config)}  # fmt: skip

@@ -3,13 +3,14 @@
 
 import pytest
 import torch
-from force_adapter_lerobot.testing import ACTION, CAMERAS, STATE, tiny_settings
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForceConfig, PI0ForcePolicy
 from lerobot_policy_pi05_force.modeling_pi05_force import PI05ForceConfig, PI05ForcePolicy
 from lerobot_policy_smolvla_force.modeling_smolvla_force import SmolVLAForceConfig, SmolVLAForcePolicy
 from offline_assets import install_tokenizer
+
+from force_adapter_lerobot.testing import ACTION, CAMERAS, STATE, tiny_settings
 
 TYPES = {"pi0_force": (PI0ForceConfig, PI0ForcePolicy), "pi05_force": (PI05ForceConfig, PI05ForcePolicy),
          "smolvla_force": (SmolVLAForceConfig, SmolVLAForcePolicy)}  # fmt: skip
@@ -34,7 +35,11 @@ def test_a_single_unbatched_observation_gives_one_action(policy_type):
     dataset_stats |= {camera: {"mean": torch.zeros(3, 1, 1), "std": torch.ones(3, 1, 1)} for camera in CAMERAS}
     preprocess, postprocess = make_pre_post_processors(policy.config, dataset_stats=dataset_stats)
     observation = {camera: torch.rand(3, 56, 56) for camera in CAMERAS}
-    observation |= {"observation.state": torch.randn(STATE), "observation.force": torch.randn(6), "task": "press the button"}
+    observation |= {
+        "observation.state": torch.randn(STATE),
+        "observation.force": torch.randn(6),
+        "task": "press the button",
+    }
     batch = preprocess(observation)
     assert batch["observation.force"].shape == (1, 6)
     action = postprocess(policy.select_action(batch))

@@ -3,8 +3,9 @@
 import pytest
 import torch
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
-from force_adapter_lerobot.testing import tiny_batch
 from lerobot_policy_pi0_force.testing import tiny_config
+
+from force_adapter_lerobot.testing import tiny_batch
 
 __all__ = ["seeded", "tiny_config"]  # imported by the tests of this folder
 

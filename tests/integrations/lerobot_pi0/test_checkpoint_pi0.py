@@ -10,11 +10,11 @@ from conftest import seeded
 from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.force_aware import ForceAwarePI0Policy
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
 from safetensors.torch import load_file, save_file
 
 from force_adapter import ForceAdapterConfig, wrap_policy
+from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS
 
 
 @pytest.mark.parametrize("fusion", ["fvlmoe", "state_concat"])
@@ -72,7 +72,9 @@ def test_force_aware_classes_are_not_constructed_directly(make_policy):
     assert issubclass(wrapped_class, SizedPI0Policy)
 
 
-def test_a_wrapped_checkpoint_loads_in_a_new_process_and_never_as_a_force_blind_policy(make_policy, make_batch, tmp_path):
+def test_a_wrapped_checkpoint_loads_in_a_new_process_and_never_as_a_force_blind_policy(
+    make_policy, make_batch, tmp_path
+):
     policy = wrap_policy(make_policy(), ForceAdapterConfig(zero_init_output=False)).eval()
     policy.save_pretrained(tmp_path / "ckpt")
     batch = make_batch()

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from cli import BIN, run
+from cli import BIN, assert_resumes_exactly, run
 from offline_assets import (
     cli_size_args,
     install_tokenizer,
@@ -65,22 +65,8 @@ def test_lerobot_train_discovers_the_plugin_trains_logs_and_saves(trained):
 
 
 def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, assets):
-    output, _ = trained
-    resumed = assets["root"] / "resumed"
-    shutil.copytree(output, resumed, symlinks=True)
-    shutil.rmtree(resumed / "checkpoints" / "000004")
-    (resumed / "checkpoints" / "last").unlink()
-    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
-    log = run(
-        [str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"],
-        assets["root"],
-    )
+    log = assert_resumes_exactly(trained[0], assets["root"])
     assert "step:3" in log and "step:1 " not in log
-    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
-    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
-    assert uninterrupted.keys() == continued.keys()
-    for key, value in uninterrupted.items():
-        assert torch.equal(value, continued[key]), key
 
 
 def test_from_pretrained_rebuilds_config_adapter_and_processors(trained, assets):
@@ -143,9 +129,14 @@ def test_lerobot_eval_loads_a_wrapped_pi0_checkpoint_force_aware(assets):
     output = assets["root"] / "eval_wrapped"
     log = run(
         [
-            str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
-            "--env.discover_packages_path=force_test_env", "--eval.n_episodes=1", "--eval.batch_size=1",
-            "--policy.device=cpu", f"--output_dir={output}",
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={checkpoint}",
+            "--env.type=force_test",
+            "--env.discover_packages_path=force_test_env",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            f"--output_dir={output}",
         ],  # fmt: skip
         assets["root"],
     )

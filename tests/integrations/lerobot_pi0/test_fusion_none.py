@@ -16,7 +16,9 @@ def test_a_none_policy_ignores_the_force_and_needs_none(make_policy, make_batch)
     policy = wrap_policy(make_policy(), NONE).eval()
     batch = make_batch()
     actions = seeded(lambda: policy.predict_action_chunk(batch))
-    flipped = seeded(lambda: policy.predict_action_chunk({**batch, "observation.force": -100 * batch["observation.force"]}))
+    flipped = seeded(
+        lambda: policy.predict_action_chunk({**batch, "observation.force": -100 * batch["observation.force"]})
+    )
     without = {k: v for k, v in batch.items() if k != "observation.force"}
     assert torch.equal(actions, flipped)
     assert torch.equal(actions, seeded(lambda: policy.predict_action_chunk(without)))
@@ -30,7 +32,9 @@ def test_a_none_policy_equals_the_unwrapped_pi0_with_the_same_weights(make_polic
     for policy in (base, wrapped):
         policy.eval()
     assert seeded(lambda: wrapped.forward(batch))[0].item() == seeded(lambda: base.forward(batch))[0].item()
-    assert torch.equal(seeded(lambda: wrapped.predict_action_chunk(batch)), seeded(lambda: base.predict_action_chunk(batch)))
+    assert torch.equal(
+        seeded(lambda: wrapped.predict_action_chunk(batch)), seeded(lambda: base.predict_action_chunk(batch))
+    )
     assert type(unwrap_policy(wrapped)) is SizedPI0Policy
 
 

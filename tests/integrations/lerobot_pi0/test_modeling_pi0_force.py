@@ -94,7 +94,9 @@ def test_a_checkpoint_with_non_finite_weights_is_refused(make_policy, tmp_path, 
     weights = load_file(tmp_path / "model.safetensors")
     weights["model.action_in_proj.weight"][0, 0] = value
     save_file(weights, tmp_path / "model.safetensors")
-    with pytest.raises(ValueError, match=r"non-finite \(NaN or inf\) values in 1 weights \['model.action_in_proj.weight'\]"):
+    with pytest.raises(
+        ValueError, match=r"non-finite \(NaN or inf\) values in 1 weights \['model.action_in_proj.weight'\]"
+    ):
         PI0ForcePolicy.from_pretrained(tmp_path, config=force_config())
 
 

@@ -20,10 +20,11 @@ from lerobot_env_forcesim.ft_sensor import ForceSimSensorConfig
 from lerobot_env_forcesim.robot import ForceSimRobotConfig
 from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from force_adapter_lerobot.policy_server import allow_force_aware_policies, force_aware_policy_types
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from lerobot_robot_ft import AXES, WithFTSensorConfig
 from offline_assets import install_tokenizer, tiny_settings
+
+from force_adapter_lerobot.policy_server import allow_force_aware_policies, force_aware_policy_types
 
 CAMERAS = ("front", "wrist")
 
@@ -95,6 +96,7 @@ def test_chunks_are_served_actions_applied_and_the_force_carried_to_the_server(c
         return observation
 
     client.robot.get_observation = recording_observe
+
     def stop_after_12_steps() -> None:
         deadline = time.monotonic() + 120
         while client.robot.robot.env.steps < 12 and time.monotonic() < deadline:

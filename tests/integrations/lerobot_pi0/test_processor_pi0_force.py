@@ -3,10 +3,11 @@
 import pytest
 import torch
 from lerobot.configs.types import NormalizationMode
-from force_adapter_lerobot.processor import ForceShapeProcessorStep
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from offline_assets import install_tokenizer
 from test_modeling_pi0_force import force_config
+
+from force_adapter_lerobot.processor import ForceShapeProcessorStep
 
 FORCE = torch.tensor([[1.0, -2.0, 3.0, 0.5, 0.0, -1.0]])
 STATS = {
@@ -73,7 +74,9 @@ def test_an_unbatched_force_is_batched_and_a_wrong_shape_named():
     single = {"observation.force": FORCE[0].clone(), "observation.state": torch.zeros(5), "task": "press the button"}
     out = pre(single)["observation.force"]
     assert out.shape == (1, 6) and torch.allclose(out, (FORCE - STATS["observation.force"]["mean"]) / 2.0)
-    with pytest.raises(ValueError, match=r"observation 'observation.force' must have shape \[6\] or \[B, 6\], got \[1, 3\]"):
+    with pytest.raises(
+        ValueError, match=r"observation 'observation.force' must have shape \[6\] or \[B, 6\], got \[1, 3\]"
+    ):
         pre({"observation.force": torch.zeros(1, 3), "observation.state": torch.zeros(1, 5), "task": ["press"]})
 
 

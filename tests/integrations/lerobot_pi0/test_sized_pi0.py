@@ -4,10 +4,10 @@ import pytest
 import torch
 from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PI0Pytorch
-from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS, model_sizes
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Pytorch
 
 from force_adapter import ConfigError
+from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS, model_sizes
 
 
 def test_default_sizes_reproduce_the_full_pi0_state_dict():
@@ -24,7 +24,9 @@ def test_model_sizes_reads_the_sizes_of_lerobots_pi0_and_of_a_sized_one():
         reference = PI0Pytorch(PI0Config(device="cpu"))
         tiny = SizedPI0Config.tiny(device="cpu", vision_depth=3, num_kv_heads=2)
         sized = SizedPI0Pytorch(tiny)
-    assert model_sizes(reference.paligemma_with_expert) == {name: getattr(SizedPI0Config(device="cpu"), name) for name in SIZE_FIELDS}
+    assert model_sizes(reference.paligemma_with_expert) == {
+        name: getattr(SizedPI0Config(device="cpu"), name) for name in SIZE_FIELDS
+    }
     assert model_sizes(sized.paligemma_with_expert) == {name: getattr(tiny, name) for name in SIZE_FIELDS}
 
 

@@ -7,8 +7,9 @@ import pandas as pd
 import pytest
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from force_adapter_lerobot.convert_force_dataset import main, split_force
 from offline_assets import make_state_wrench_dataset
+
+from force_adapter_lerobot.convert_force_dataset import main, split_force
 
 
 def digest(root) -> dict:

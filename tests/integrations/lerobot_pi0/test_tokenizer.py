@@ -9,11 +9,12 @@ import pytest
 import torch
 from lerobot.processor import PolicyProcessorPipeline
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
-from force_adapter_lerobot.tokenizer import build_tokenizer, main
 from offline_assets import TASK, make_force_dataset
 from test_modeling_pi0_force import force_config
 from test_processor_pi0_force import STATS
 from transformers import AutoTokenizer
+
+from force_adapter_lerobot.tokenizer import build_tokenizer, main
 
 BIN = Path(sys.executable).parent
 
@@ -49,7 +50,11 @@ def test_pi0_force_tokenizes_with_a_local_tokenizer_that_reloads_from_anywhere(t
     config = force_config(tokenizer="tok")  # relative: stored resolved
     assert config.tokenizer == str(tmp_path / "tok")
     pre, _ = make_pi0_force_pre_post_processors(config, STATS)
-    batch = {"observation.force": torch.zeros(1, 6), "observation.state": torch.zeros(1, 5), "task": ["press the button"]}
+    batch = {
+        "observation.force": torch.zeros(1, 6),
+        "observation.state": torch.zeros(1, 5),
+        "task": ["press the button"],
+    }
     tokens = pre(batch)["observation.language.tokens"][0]
     assert tokens[:3].tolist() == [AutoTokenizer.from_pretrained(tmp_path / "tok").convert_tokens_to_ids(w)
                                    for w in ("press", "the", "button")]  # fmt: skip

@@ -6,11 +6,10 @@ One tiny dataset and one tiny pi05 checkpoint (saved with pi05's own processors)
 from __future__ import annotations
 
 import json
-import shutil
 
 import pytest
 import torch
-from cli import BIN, run
+from cli import BIN, assert_resumes_exactly, run
 from lerobot.configs.types import FeatureType, PolicyFeature
 from offline_assets import cli_size_args, install_tokenizer, make_force_dataset, save_tiny_base, tiny_settings
 from safetensors.torch import load_file
@@ -61,7 +60,9 @@ def test_the_pi05_checkpoint_is_loaded_strictly_with_the_adapter_fresh(assets):
 
     base = assets["base"]
     features = {**base.config.input_features, "observation.force": PolicyFeature(FeatureType.ENV, (6,))}
-    config = PI05ForceConfig(**tiny_settings("pi05"), input_features=features, output_features=base.config.output_features)
+    config = PI05ForceConfig(
+        **tiny_settings("pi05"), input_features=features, output_features=base.config.output_features
+    )
     policy = PI05ForcePolicy.from_pretrained(assets["pi05"], config=config)
     loaded = policy.state_dict()
     assert all(torch.equal(loaded[key], value) for key, value in base.state_dict().items())
@@ -69,18 +70,8 @@ def test_the_pi05_checkpoint_is_loaded_strictly_with_the_adapter_fresh(assets):
 
 
 def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, assets):
-    output, _ = trained
-    resumed = assets["root"] / "resumed"
-    shutil.copytree(output, resumed, symlinks=True)
-    shutil.rmtree(resumed / "checkpoints" / "000004")
-    (resumed / "checkpoints" / "last").unlink()
-    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
-    run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"],
-        assets["root"])  # fmt: skip
-    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
-    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
-    assert uninterrupted.keys() == continued.keys()
-    assert all(torch.equal(value, continued[key]) for key, value in uninterrupted.items())
+    log = assert_resumes_exactly(trained[0], assets["root"])
+    assert "step:3" in log and "step:1 " not in log
 
 
 def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
@@ -106,7 +97,9 @@ def test_state_concat_writes_the_normalized_force_into_the_prompt_beside_the_sta
     frame = LeRobotDataset("local/force_tiny", root=assets["dataset"])[3]
     batch = {k: v[None] if isinstance(v, torch.Tensor) else [v] if isinstance(v, str) else v for k, v in frame.items()}
     prompts = [t for t in preprocessor.step_through(batch) if OBS_STATE in t.get("observation", {})]
-    prompt = next(t["complementary_data"]["task"][0] for t in prompts if "State:" in str(t["complementary_data"]["task"]))
+    prompt = next(
+        t["complementary_data"]["task"][0] for t in prompts if "State:" in str(t["complementary_data"]["task"])
+    )
     bins = prompt.split("State: ")[1].split(";")[0].split()
     assert len(bins) == 4 + 6  # the 4 state values, then the 6 force values
     with pytest.raises(KeyError, match="appends 'observation.force' to the state"):

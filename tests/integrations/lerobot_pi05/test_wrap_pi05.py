@@ -2,7 +2,6 @@
 
 import pytest
 import torch
-from force_adapter_lerobot.testing import tiny_batch, tiny_settings
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot_policy_pi05_force.configuration_pi05_force import PI05ForceConfig
 from lerobot_policy_pi05_force.modeling_pi05_force import PI05ForcePolicy
@@ -10,6 +9,7 @@ from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Policy
 from lerobot_policy_pi05_force.testing import tiny_config
 
 from force_adapter import ConfigError, ForceAdapterConfig, wrap_policy
+from force_adapter_lerobot.testing import tiny_batch, tiny_settings
 
 ACTIVE = ForceAdapterConfig(zero_init_output=False, num_experts=2)
 
@@ -55,4 +55,3 @@ def test_state_concat_is_refused_on_a_plain_pi05_and_taken_by_pi05_force():
     policy = PI05ForcePolicy(config)
     assert not hasattr(policy.model, "force_adapter")  # the force goes into the prompt, by the processors
     assert torch.isfinite(seeded(lambda: policy.forward(tiny_batch()))[0])
-

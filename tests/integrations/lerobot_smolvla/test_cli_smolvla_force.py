@@ -7,11 +7,10 @@ included; the runs below train on them, resume exactly and evaluate on the test 
 from __future__ import annotations
 
 import json
-import shutil
 
 import pytest
 import torch
-from cli import BIN, run
+from cli import BIN, assert_resumes_exactly, run
 from offline_assets import cli_size_args, install_tokenizer, make_force_dataset, save_tiny_base
 from safetensors.torch import load_file
 
@@ -52,18 +51,8 @@ def test_lerobot_train_starts_from_the_smolvla_checkpoint_and_trains_the_adapter
 
 
 def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, assets):
-    output, _ = trained
-    resumed = assets["root"] / "resumed"
-    shutil.copytree(output, resumed, symlinks=True)
-    shutil.rmtree(resumed / "checkpoints" / "000004")
-    (resumed / "checkpoints" / "last").unlink()
-    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
-    run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"],
-        assets["root"])  # fmt: skip
-    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
-    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
-    assert uninterrupted.keys() == continued.keys()
-    assert all(torch.equal(value, continued[key]) for key, value in uninterrupted.items())
+    log = assert_resumes_exactly(trained[0], assets["root"])
+    assert "step:3" in log and "step:1 " not in log
 
 
 def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
@@ -82,6 +71,8 @@ def test_two_process_ddp_under_accelerate_launch(assets):
               "--mixed_precision=no", "--dynamo_backend=no", "-m", "lerobot.scripts.lerobot_train", *args[1:],
               "--batch_size=1"]  # fmt: skip
     log = run(launch, assets["root"])
-    assert "Effective batch size: 1 x 2 = 2" in log and len([line for line in log.splitlines() if " step:" in line]) == 2
+    assert (
+        "Effective batch size: 1 x 2 = 2" in log and len([line for line in log.splitlines() if " step:" in line]) == 2
+    )
     weights = load_file(output / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors")
     assert weights["model.force_adapter.out_proj.weight"].abs().sum() > 0

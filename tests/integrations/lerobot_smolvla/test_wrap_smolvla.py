@@ -1,11 +1,11 @@
 """What is specific to the SmolVLA host: the force's time axis, select_action's own path, state_concat."""
 
 import torch
-from force_adapter_lerobot.testing import tiny_batch
 from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
 from lerobot_policy_smolvla_force.testing import tiny_config
 
 from force_adapter import ForceAdapterConfig, wrap_policy
+from force_adapter_lerobot.testing import tiny_batch
 
 ACTIVE = ForceAdapterConfig(zero_init_output=False, num_experts=2)
 
