@@ -44,3 +44,17 @@ def assert_resumes_exactly(output: Path, root: Path) -> str:
     different = [key for key, value in uninterrupted.items() if not torch.equal(value, continued[key])]
     assert not different, different[:5]
     return log
+
+
+def train_argv(kind: str, base: Path, dataset: Path, output: Path, *extra: str) -> list[str]:
+    """``lerobot-train`` of the tiny ``<kind>_force`` from the base checkpoint ``base``: 4 steps of batch 2,
+    a checkpoint every 2 (so a run can be resumed from step 2), logged every step."""
+    from offline_assets import cli_size_args
+
+    return [
+        str(BIN / "lerobot-train"), f"--policy.type={kind}_force", *cli_size_args(kind),
+        f"--policy.pretrained_path={base}", "--policy.push_to_hub=false",
+        "--dataset.repo_id=local/force_tiny", f"--dataset.root={dataset}",
+        "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
+        "--wandb.enable=false", f"--output_dir={output}", *extra,
+    ]  # fmt: skip

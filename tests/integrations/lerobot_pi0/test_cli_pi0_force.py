@@ -12,9 +12,8 @@ from pathlib import Path
 
 import pytest
 import torch
-from cli import BIN, assert_resumes_exactly, run
+from cli import BIN, assert_resumes_exactly, run, train_argv
 from offline_assets import (
-    cli_size_args,
     install_tokenizer,
     make_force_dataset,
     make_state_wrench_dataset,
@@ -33,13 +32,7 @@ def assets(tmp_path_factory) -> dict[str, Path]:
 
 
 def train_args(assets: dict[str, Path], output: Path, *extra: str, dataset: Path | None = None) -> list[str]:
-    return [
-        str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args(),
-        f"--policy.pretrained_path={assets['pi0']}", "--policy.push_to_hub=false",
-        "--dataset.repo_id=local/force_tiny", f"--dataset.root={dataset or assets['dataset']}",
-        "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
-        "--wandb.enable=false", f"--output_dir={output}", *extra,
-    ]  # fmt: skip
+    return train_argv("pi0", assets["pi0"], dataset or assets["dataset"], output, *extra)
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ import json
 
 import pytest
 import torch
-from cli import BIN, assert_resumes_exactly, run
+from cli import BIN, assert_resumes_exactly, run, train_argv
 from lerobot.configs.types import FeatureType, PolicyFeature
-from offline_assets import cli_size_args, install_tokenizer, make_force_dataset, save_tiny_base, tiny_settings
+from offline_assets import install_tokenizer, make_force_dataset, save_tiny_base, tiny_settings
 from safetensors.torch import load_file
 
 
@@ -25,13 +25,7 @@ def assets(tmp_path_factory) -> dict:
 
 
 def train_args(assets: dict, output, *extra: str) -> list[str]:
-    return [
-        str(BIN / "lerobot-train"), "--policy.type=pi05_force", *cli_size_args("pi05"),
-        f"--policy.pretrained_path={assets['pi05']}", "--policy.push_to_hub=false",
-        "--dataset.repo_id=local/force_tiny", f"--dataset.root={assets['dataset']}",
-        "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
-        "--wandb.enable=false", f"--output_dir={output}", *extra,
-    ]  # fmt: skip
+    return train_argv("pi05", assets["pi05"], assets["dataset"], output, *extra)
 
 
 @pytest.fixture(scope="module")
