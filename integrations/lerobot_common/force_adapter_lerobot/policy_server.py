@@ -2,10 +2,10 @@
 
 LeRobot's server accepts a fixed list of policy types (``SUPPORTED_POLICIES`` in
 `lerobot.async_inference.constants`). This command imports the installed plugins, adds to that list
-every registered type whose config has a ``force_adapter`` (``pi0_force``), and runs LeRobot's
-server, with LeRobot's flags. LeRobot's robot client is used as it is: it sends the robot's raw
-observation; with `lerobot_robot_ft.WithFTSensor` the wrench arrives folded into the state, which
-``pi0_force``'s processors split off again (`ForceShapeProcessorStep`).
+every registered type whose config has a ``force_adapter`` (``pi0_force``, ``pi05_force``,
+``smolvla_force``), and runs LeRobot's server, with LeRobot's flags. LeRobot's robot client is used
+as it is: it sends the robot's raw observation; with `lerobot_robot_ft.WithFTSensor` the wrench arrives folded into the state, which
+the force-aware types' processors split off again (`ForceShapeProcessorStep`).
 
     force-adapter-policy-server --host=127.0.0.1 --port=8080 --fps=20
     python -m lerobot.async_inference.robot_client --server_address=127.0.0.1:8080 \\
