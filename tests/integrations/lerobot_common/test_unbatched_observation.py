@@ -1,5 +1,6 @@
 """One unbatched observation, as a robot gives it, through each force-aware type's processors and
-``select_action``: LeRobot's batching step leaves ``observation.force`` alone, ours batches it."""
+``select_action``: LeRobot's batching step leaves ``observation.force`` alone, ours batches it, and
+the force is normalized with the type's mode (pi05: quantiles, as its state)."""
 
 import pytest
 import torch
@@ -17,8 +18,14 @@ TYPES = {"pi0_force": (PI0ForceConfig, PI0ForcePolicy), "pi05_force": (PI05Force
 
 
 def stats(dim: int) -> dict:
-    return {"mean": torch.zeros(dim), "std": torch.ones(dim), "min": -torch.ones(dim), "max": torch.ones(dim),
-            "q01": -torch.ones(dim), "q99": torch.ones(dim)}  # fmt: skip
+    return {"mean": torch.full((dim,), 1.0), "std": torch.full((dim,), 2.0), "min": torch.full((dim,), -4.0),
+            "max": torch.full((dim,), 6.0), "q01": torch.full((dim,), -3.0), "q99": torch.full((dim,), 5.0)}  # fmt: skip
+
+
+NORMALIZED = {  # the force as each type's default force_normalization maps it (LeRobot's formulas)
+    "MEAN_STD": lambda f: (f - 1.0) / 2.0,
+    "QUANTILES": lambda f: 2 * (f + 3.0) / 8.0 - 1,
+}
 
 
 @pytest.mark.parametrize("policy_type", sorted(TYPES))
@@ -42,5 +49,7 @@ def test_a_single_unbatched_observation_gives_one_action(policy_type):
     }
     batch = preprocess(observation)
     assert batch["observation.force"].shape == (1, 6)
+    expected = NORMALIZED[policy.config.force_normalization.value](observation["observation.force"])
+    torch.testing.assert_close(batch["observation.force"][0], expected, rtol=1e-4, atol=1e-4)
     action = postprocess(policy.select_action(batch))
     assert action.shape == (1, ACTION) and torch.isfinite(action).all()
