@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import torch
 
 BIN = Path(sys.executable).parent
 HELPERS = Path(__file__).parent
@@ -22,3 +25,36 @@ def run(args: list[str], cwd: Path, expect_ok: bool = True) -> str:
     if not expect_ok and done.returncode == 0:
         raise AssertionError(f"{' '.join(args[:3])} unexpectedly succeeded")
     return log
+
+
+def assert_resumes_exactly(output: Path, root: Path) -> str:
+    """Resume ``output``'s 4-step run from its step-2 checkpoint in a copy; its step-4 weights must equal
+    the uninterrupted run's bit for bit. Returns the resumed run's log."""
+    from safetensors.torch import load_file
+
+    resumed = root / f"{output.name}_resumed"
+    shutil.copytree(output, resumed, symlinks=True)
+    shutil.rmtree(resumed / "checkpoints" / "000004")
+    (resumed / "checkpoints" / "last").unlink()
+    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
+    log = run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"], root)
+    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    assert uninterrupted.keys() == continued.keys()
+    different = [key for key, value in uninterrupted.items() if not torch.equal(value, continued[key])]
+    assert not different, different[:5]
+    return log
+
+
+def train_argv(kind: str, base: Path, dataset: Path, output: Path, *extra: str) -> list[str]:
+    """``lerobot-train`` of the tiny ``<kind>_force`` from the base checkpoint ``base``: 4 steps of batch 2,
+    a checkpoint every 2 (so a run can be resumed from step 2), logged every step."""
+    from offline_assets import cli_size_args
+
+    return [
+        str(BIN / "lerobot-train"), f"--policy.type={kind}_force", *cli_size_args(kind),
+        f"--policy.pretrained_path={base}", "--policy.push_to_hub=false",
+        "--dataset.repo_id=local/force_tiny", f"--dataset.root={dataset}",
+        "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
+        "--wandb.enable=false", f"--output_dir={output}", *extra,
+    ]  # fmt: skip
