@@ -78,14 +78,14 @@ class RegisteredForcePolicy:
                 f"(or pass config={cls.config_class.__name__}(...))"
             )
         policy = cls(config)
+        state = policy.base_state_dict(weights)
+        load_strict(policy, state, source, optional_prefixes=(f"model.{ADAPTER_ATTR}.", f"{RNG_ATTR}."))
+        policy.loaded_from = source
         if _checkpoint_type(source, kwargs) != cls.name and config.pretrained_path is not None:
             # lerobot-train would next reuse the base checkpoint's saved processors, which know
             # nothing of the force (no force step; pi05's prompt without it): have it build ours.
             logger.info(f"{cls.name} from a {cls.base_type} checkpoint: its processors are built for {cls.name}")
             config.pretrained_path = None
-        state = policy.base_state_dict(weights)
-        load_strict(policy, state, source, optional_prefixes=(f"model.{ADAPTER_ATTR}.", f"{RNG_ATTR}."))
-        policy.loaded_from = source
         return policy.to(config.device).eval()
 
     @classmethod
