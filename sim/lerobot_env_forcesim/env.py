@@ -184,6 +184,13 @@ class ForceSimEnv(gym.Env):
         """The ``cameras``' images now, camera -> uint8 [S, S, 3] (the observation's ``pixels``)."""
         return {camera: self._render(camera) for camera in self.cameras}
 
+    def end_episode(self) -> None:
+        """End the episode here, unfinished: its metrics line is written (not a success) if it was not yet.
+
+        For callers that cut an episode short, as the LeRobot robot does when its episode time runs out.
+        """
+        self._write_metrics({"is_success": False, "unstable": False, **self.episode_metrics()})
+
     def close(self) -> None:
         self._closed = True
         if getattr(self, "_renderer", None) is not None:
@@ -290,7 +297,9 @@ def _load_force_traces(force_override: str | None) -> np.ndarray | None:
         return None
     path = Path(force_override)
     if path.suffix != ".npy" or not path.is_file():
-        raise ValueError(f"force_override must be 'zero' or an existing .npy file of force traces, got {force_override!r}")
+        raise ValueError(
+            f"force_override must be 'zero' or an existing .npy file of force traces, got {force_override!r}"
+        )
     traces = np.load(path)
     if traces.ndim != 3 or traces.shape[0] < 1 or traces.shape[1] < 1 or traces.shape[2] != 6:
         raise ValueError(f"force_override {path} must hold [episodes, steps, 6] traces, got shape {traces.shape}")

@@ -6,14 +6,17 @@ and the ``front`` / ``wrist`` cameras; the action is the delta tool pose ``dx dy
 on hardware it comes from a sensor, ``--robot.type=with_ft_sensor --robot.robot.type=forcesim
 --robot.sensor.type=forcesim``.
 
-LeRobot's loops call no robot hook between episodes, so the robot keeps the episode clock itself,
-on the same wall clock as LeRobot's loop: an episode starts at its first observation and lasts
-``episode_time_s`` (set it to ``--dataset.episode_time_s``; the arm holds still once the task
-succeeded or failed); the first observation after that resets the scene (seed ``seed + k``). The
+LeRobot's loops call no robot hook between episodes, so the robot keeps the episode clock itself:
+an episode starts at its first observation and lasts ``episode_time_s`` (set it to
+``--dataset.episode_time_s``; the arm holds still once the task succeeded or failed); the first
+observation after that resets the scene (seed ``seed + k``). With ``real_time`` (the default) that
+is the wall clock of LeRobot's loop, as on hardware; without, the clock counts control steps
+(``episode_time_s * fps`` actions an episode), so a policy slower than the control rate still gets
+its whole episode and the simulation runs as fast as the loop calls it. The
 simulator resets itself, so record with ``--dataset.reset_time_s=0``: during a reset phase LeRobot
 keeps asking the expert for actions, which would play the next scene before its episode is
 recorded. Each finished episode is logged with its success, and with ``metrics_path`` written as
-one JSON line (`ForceSimEnv`'s metrics). MuJoCo renders through an EGL context of the thread that
+one JSON line (`ForceSimEnv`'s metrics), also one whose time ran out or that the disconnect cut. MuJoCo renders through an EGL context of the thread that
 connected the robot: observe it from that thread (LeRobot's record loop and robot client do).
 """
 
@@ -47,6 +50,7 @@ class ForceSimRobotConfig(RobotConfig):
     seed: int = 0  # episode k is reset with seed + k
     episode_time_s: float | None = None  # --dataset.episode_time_s; None: the task's time limit
     metrics_path: str | None = None  # one JSON line per finished episode
+    real_time: bool = True  # the episode clock: the wall clock (True) or the control steps taken
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -72,6 +76,7 @@ class ForceSimRobot(Robot):
         self.episode = -1
         self.results: list[dict] = []  # per finished episode: seed, success, steps
         self._started_at: float | None = None
+        self._steps_taken = 0  # send_action calls within the episode: its clock without real_time
         self._done = False
 
     @property
@@ -121,13 +126,12 @@ class ForceSimRobot(Robot):
 
     def get_observation(self) -> dict:
         self._check_connected()
-        now = time.monotonic()
         if self._started_at is None:
-            self._started_at = now
-        elif now - self._started_at >= self.episode_time_s:  # the next episode's first observation
+            self._started_at = time.monotonic()
+        elif self._elapsed_s() >= self.episode_time_s:  # the next episode's first observation
             self._finish_episode("its time ran out")
             self._start_episode(self.episode + 1)
-            self._started_at = now
+            self._started_at = time.monotonic()
         pose = self.env_observation["agent_pos"]
         return {**dict(zip(STATE_NAMES, map(float, pose), strict=True)), **self.env_observation["pixels"]}
 
@@ -136,7 +140,8 @@ class ForceSimRobot(Robot):
         missing = sorted(set(ACTION_NAMES) - set(action))
         if missing:
             raise KeyError(f"forcesim actions need {ACTION_NAMES}, missing {missing}")
-        within = self._started_at is not None and time.monotonic() - self._started_at < self.episode_time_s
+        within = self._started_at is not None and self._elapsed_s() < self.episode_time_s
+        self._steps_taken += within
         if self._done or not within:  # the task is over, or its time: hold still
             return dict.fromkeys(ACTION_NAMES, 0.0)
         command = np.array([action[name] for name in ACTION_NAMES], np.float32)
@@ -156,13 +161,20 @@ class ForceSimRobot(Robot):
         self.env = None
         _LIVE.pop(self.key, None)
 
+    def _elapsed_s(self) -> float:
+        """The episode's time so far, on its clock (``real_time``: wall, else control steps)."""
+        if self.config.real_time:
+            return time.monotonic() - self._started_at
+        return self._steps_taken / self.config.fps
+
     def _start_episode(self, episode: int) -> None:
-        self.episode, self._done = episode, False
+        self.episode, self._done, self._steps_taken = episode, False, 0
         self.env_observation, _ = self.env.reset(seed=self.config.seed + episode)
 
     def _finish_episode(self, outcome: str, success: bool = False) -> None:
         if self.results and self.results[-1]["episode"] == self.episode:
             return
+        self.env.end_episode()  # writes the metrics line of an episode cut short
         seed = self.config.seed + self.episode
         self.results.append({"episode": self.episode, "seed": seed, "success": success, "steps": self.env.steps})
         done = sum(r["success"] for r in self.results)

@@ -1,6 +1,9 @@
 """The simulator as a LeRobot robot: `lerobot-record` with ``with_ft_sensor`` over ``forcesim`` and the
 ``forcesim_expert`` teleoperator records what `forcesim-record` records, as on hardware."""
 
+import json
+import time
+
 import numpy as np
 import pytest
 from lerobot_env_forcesim.env import ForceSimEnv
@@ -89,6 +92,30 @@ def test_the_expert_and_the_sensor_need_a_connected_robot(tmp_path):
         second.disconnect()
     with pytest.raises(RuntimeError, match="not connected"):
         first.get_observation()
+
+
+def test_without_real_time_an_episode_lasts_its_control_steps_however_slow_the_caller(tmp_path):
+    metrics = tmp_path / "episodes.jsonl"
+    robot = ForceSimRobot(ForceSimRobotConfig(
+        task=TASK, image_size=SIZE, fps=FPS, episode_time_s=0.5, real_time=False, metrics_path=str(metrics),
+        calibration_dir=tmp_path,
+    ))  # fmt: skip
+    robot.connect()
+    try:
+        still = dict.fromkeys(("dx", "dy", "dz", "rx", "ry", "rz"), 0.0)
+        for _ in range(10):  # 0.5 s of control steps at 20 Hz, taken over more than 0.5 s of wall time
+            robot.get_observation()
+            robot.send_action(still)
+            time.sleep(0.06)
+        assert robot.episode == 0 and robot.env.steps == 10
+        robot.get_observation()  # the next episode's first observation
+        assert robot.episode == 1 and robot.env.steps == 0
+    finally:
+        robot.disconnect()
+    episodes = [json.loads(line) for line in metrics.read_text().splitlines()]
+    assert [(e["seed"], e["steps"], e["is_success"]) for e in episodes] == [(0, 10, False), (1, 0, False)]
+    assert robot.results == [{"episode": 0, "seed": 0, "success": False, "steps": 10},
+                             {"episode": 1, "seed": 1, "success": False, "steps": 0}]  # fmt: skip
 
 
 @pytest.mark.parametrize(

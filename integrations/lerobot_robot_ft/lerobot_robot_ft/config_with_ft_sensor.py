@@ -56,6 +56,9 @@ class WithFTSensorConfig(RobotConfig):
     max_age_s: float = 0.05
     # Observation names: "<prefix>.fx" ... "<prefix>.tz" (N and N m, in the sensor's frame).
     prefix: str = "force"
+    # For lerobot-rollout, which keeps only scalars named "*.pos" / "*.vel": name every other scalar
+    # of the observation and the action "<name>.pos" (the wrench "force.fx.pos", ...).
+    rollout_names: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -6,7 +6,8 @@ robot's own. ``lerobot-record`` puts every float of an observation into ``observ
 so the wrench lands at its last six columns: ``force-adapter-split-force --force-slice N:N+6``
 (N = the robot's own state size) moves it into ``observation.force`` for ``pi0_force``.
 A reading older than ``max_age_s``, or one the sensor reports as failed, refuses the frame with
-an error: a wrong wrench is never recorded or given to a policy.
+an error: a wrong wrench is never recorded or given to a policy. With ``rollout_names`` every
+scalar is named as ``lerobot-rollout`` keeps it (`RolloutNames`): the same values, in the same order.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from lerobot.robots import Robot, make_robot_from_config
 
 from .config_with_ft_sensor import WithFTSensorConfig
+from .rollout_names import RolloutNames
 from .sensor import AXES, StaleReading
 
 
@@ -41,11 +43,11 @@ class WithFTSensor(Robot):
         clash = sorted(set(own) & set(self.wrench_names))
         if clash:
             raise ValueError(f"the robot already observes {clash}; choose another --robot.prefix")
-        return {**own, **dict.fromkeys(self.wrench_names, float)}
+        return self._observation_names.features({**own, **dict.fromkeys(self.wrench_names, float)})
 
     @property
     def action_features(self) -> dict:
-        return self.robot.action_features
+        return self._action_names.features(self.robot.action_features)
 
     @property
     def cameras(self) -> dict:
@@ -90,10 +92,25 @@ class WithFTSensor(Robot):
                 f"the newest F/T reading is {1000 * reading.age_s:.1f} ms old, over --robot.max_age_s "
                 f"({1000 * self.config.max_age_s:.1f} ms): the frame is refused"
             )
-        return {**observation, **dict(zip(self.wrench_names, map(float, reading.wrench), strict=True))}
+        wrench = dict(zip(self.wrench_names, map(float, reading.wrench), strict=True))
+        return self._observation_names.outgoing({**observation, **wrench})
 
     def send_action(self, action: dict) -> dict:
-        return self.robot.send_action(action)
+        if not self.config.rollout_names:
+            return self.robot.send_action(action)
+        names = self._action_names
+        return names.outgoing(self.robot.send_action(names.incoming(action)))
+
+    @cached_property
+    def _observation_names(self) -> RolloutNames:
+        """The observation's renaming (none without ``rollout_names``)."""
+        own = {**self.robot.observation_features, **dict.fromkeys(self.wrench_names, float)}
+        return RolloutNames.of(own if self.config.rollout_names else {})
+
+    @cached_property
+    def _action_names(self) -> RolloutNames:
+        """The action's renaming (none without ``rollout_names``)."""
+        return RolloutNames.of(self.robot.action_features if self.config.rollout_names else {})
 
     def disconnect(self) -> None:
         """Disconnect both, the sensor even if the robot fails to."""

@@ -9,49 +9,23 @@ from concurrent import futures
 import grpc
 import numpy as np
 import pytest
-import torch
 from lerobot.async_inference.configs import PolicyServerConfig, RobotClientConfig
 from lerobot.async_inference.constants import SUPPORTED_POLICIES
 from lerobot.async_inference.policy_server import PolicyServer
 from lerobot.async_inference.robot_client import RobotClient
-from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.transport import services_pb2_grpc
 from lerobot_env_forcesim.ft_sensor import ForceSimSensorConfig
 from lerobot_env_forcesim.robot import ForceSimRobotConfig
-from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from lerobot_robot_ft import AXES, WithFTSensorConfig
-from offline_assets import install_tokenizer, tiny_settings
+from sim_policy import save_sim_policy
 
 from force_adapter_lerobot.policy_server import allow_force_aware_policies, force_aware_policy_types
-
-CAMERAS = ("front", "wrist")
-
-
-def identity_stats(dim: int) -> dict:
-    return {"mean": torch.zeros(dim), "std": torch.ones(dim), "min": -torch.ones(dim), "max": torch.ones(dim),
-            "q01": -torch.ones(dim), "q99": torch.ones(dim)}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
-    """A random tiny pi0_force for the simulator's features; identity statistics (normalized = raw)."""
-    install_tokenizer()
-    folder = tmp_path_factory.mktemp("pi0_force")
-    size = tiny_settings("pi0")["image_resolution"]
-    inputs = {f"observation.images.{c}": PolicyFeature(FeatureType.VISUAL, (3, *size)) for c in CAMERAS}
-    inputs |= {"observation.state": PolicyFeature(FeatureType.STATE, (7,)),
-               "observation.force": PolicyFeature(FeatureType.ENV, (6,))}  # fmt: skip
-    config = PI0ForceConfig(**tiny_settings("pi0"), input_features=inputs,
-                            output_features={"action": PolicyFeature(FeatureType.ACTION, (6,))})  # fmt: skip
-    torch.manual_seed(0)
-    PI0ForcePolicy(config).save_pretrained(folder)
-    dims = {"observation.state": 7, "observation.force": 6, "action": 6}
-    stats = {key: identity_stats(dim) for key, dim in dims.items()}
-    for pipeline in make_pi0_force_pre_post_processors(config, stats):
-        pipeline.save_pretrained(folder)
-    return folder
+    return save_sim_policy(tmp_path_factory.mktemp("pi0_force"))
 
 
 def free_port() -> int:

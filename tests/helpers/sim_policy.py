@@ -1,0 +1,37 @@
+"""A random tiny ``pi0_force`` checkpoint for the simulated robot's features, for deployment tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot_policy_pi0_force import PI0ForceConfig
+from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
+from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
+from offline_assets import install_tokenizer, tiny_settings
+
+CAMERAS = ("front", "wrist")
+DIMS = {"observation.state": 7, "observation.force": 6, "action": 6}  # the tool pose, the wrench, a delta pose
+
+
+def identity_stats(dim: int) -> dict:
+    return {"mean": torch.zeros(dim), "std": torch.ones(dim), "min": -torch.ones(dim), "max": torch.ones(dim),
+            "q01": -torch.ones(dim), "q99": torch.ones(dim)}  # fmt: skip
+
+
+def save_sim_policy(folder: Path) -> Path:
+    """Saves the policy and its processors with identity statistics (normalized = raw) in ``folder``."""
+    install_tokenizer()
+    size = tiny_settings("pi0")["image_resolution"]
+    inputs = {f"observation.images.{c}": PolicyFeature(FeatureType.VISUAL, (3, *size)) for c in CAMERAS}
+    inputs |= {"observation.state": PolicyFeature(FeatureType.STATE, (DIMS["observation.state"],)),
+               "observation.force": PolicyFeature(FeatureType.ENV, (DIMS["observation.force"],))}  # fmt: skip
+    output = {"action": PolicyFeature(FeatureType.ACTION, (DIMS["action"],))}
+    config = PI0ForceConfig(**tiny_settings("pi0"), input_features=inputs, output_features=output)
+    torch.manual_seed(0)
+    PI0ForcePolicy(config).save_pretrained(folder)
+    stats = {key: identity_stats(dim) for key, dim in DIMS.items()}
+    for pipeline in make_pi0_force_pre_post_processors(config, stats):
+        pipeline.save_pretrained(folder)
+    return folder

@@ -1,0 +1,76 @@
+"""``lerobot-rollout`` (LeRobot's own command, sync and RTC) running a ``pi0_force`` checkpoint on the
+simulated robot with its wrist sensor, as on hardware: actions applied, the sensor's wrench carried to
+the policy, each episode's outcome written."""
+
+import json
+import signal
+import sys
+
+import numpy as np
+import pytest
+from lerobot.scripts import lerobot_rollout
+from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
+from lerobot_robot_ft import AXES, WithFTSensor
+from sim_policy import save_sim_policy
+
+EPISODE_S, DURATION_S, FPS = 1.0, 3.5, 20
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    return save_sim_policy(tmp_path_factory.mktemp("pi0_force"))
+
+
+def rollout_argv(checkpoint, tmp_path, *inference: str) -> list[str]:
+    """The command a user runs (README, "On a real robot"), with the simulator for the arm and the sensor."""
+    return [
+        "lerobot-rollout", "--strategy.type=base", f"--policy.path={checkpoint}", "--policy.device=cpu",
+        "--robot.type=with_ft_sensor", "--robot.rollout_names=true", "--robot.max_age_s=1",
+        f"--robot.calibration_dir={tmp_path}", "--robot.robot.type=forcesim", "--robot.robot.task=press_pump",
+        "--robot.robot.image_size=32", f"--robot.robot.episode_time_s={EPISODE_S}", "--robot.robot.real_time=false",
+        f"--robot.robot.metrics_path={tmp_path / 'episodes.jsonl'}", f"--robot.robot.calibration_dir={tmp_path}",
+        "--robot.sensor.type=forcesim", "--task=press the pump", f"--fps={FPS}", f"--duration={DURATION_S}",
+        "--return_to_initial_position=false", "--play_sounds=false", *inference,
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "inference",
+    [("--inference.type=sync",), ("--inference.type=rtc", "--inference.rtc.execution_horizon=4")],
+    ids=["sync", "rtc"],
+)
+def test_lerobot_rollout_drives_the_simulator_with_the_force_the_sensor_read(
+    checkpoint, tmp_path, monkeypatch, inference
+):
+    given, observed = [], []
+    predict, observe = PI0ForcePolicy.predict_action_chunk, WithFTSensor.get_observation
+
+    def recording_predict(self, batch, **kwargs):  # what the policy is given, after its processors
+        given.append(batch["observation.force"].clone())
+        return predict(self, batch, **kwargs)
+
+    def recording_observe(self):  # what the robot's sensor read
+        observation = observe(self)
+        observed.append(np.array([observation[f"force.{axis}.pos"] for axis in AXES]))
+        return observation
+
+    monkeypatch.setattr(PI0ForcePolicy, "predict_action_chunk", recording_predict)
+    monkeypatch.setattr(WithFTSensor, "get_observation", recording_observe)
+    monkeypatch.setattr(sys, "argv", rollout_argv(checkpoint, tmp_path, *inference))
+    handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}  # LeRobot sets its own
+    try:
+        lerobot_rollout.main()
+    finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+
+    episodes = [json.loads(line) for line in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    assert len(episodes) >= 2  # each ended one written: its time ran out, or the rollout's end cut it
+    assert [e["seed"] for e in episodes] == list(range(len(episodes)))
+    assert all(isinstance(e["is_success"], bool) and e["task"] == "press_pump" for e in episodes)
+    assert episodes[0]["steps"] == EPISODE_S * FPS  # its time on the control-step clock, all of it moved by the policy
+    assert given and observed
+    sensed = np.stack(observed)
+    for force in given:  # the policy's force is one the sensor read: it went through the state and back
+        assert force.shape == (1, 6)
+        assert np.abs(sensed - force.numpy()).max(axis=1).min() < 1e-5
