@@ -11,6 +11,8 @@ Prints one JSON document for ``--host`` (default pi0):
 - ``medium_size`` (pi0, pi05): the full model's 18 layers and 8 heads at a quarter of its widths, 2 cameras,
   on the CPU (SmolVLA: its 16 kept layers at a quarter of its widths, 2 cameras at 256 px): median wall-clock of one action chunk and one training step, wrapped / base (runs
   interleaved in one process), and the peak resident memory of a process per variant.
+- ``full_size.other_fusions``: the same figures for the ablations' force tokens
+  (``linear_before_vlm``, ``moe_before_vlm``, ``concat_after_vlm``), over the base's.
 - ``cuda_bf16``: on a GPU only, full size in bf16 with random weights: ms per action chunk.
 
     python benchmarks/cost.py [--host pi0|pi05|smolvla] [--repeats 5] [--threads 1] [--skip-medium]
@@ -42,7 +44,8 @@ from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Config, SizedPI05Polic
 from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig, SizedSmolVLAPolicy
 from torch.utils.flop_counter import FlopCounterMode
 
-from force_adapter import ForceAdapterConfig, FVLMoE, wrap_policy
+from force_adapter import ForceAdapterConfig, FVLMoE, unwrap_policy, wrap_policy
+from force_adapter.config import FORCE_TOKEN_FUSIONS
 from force_adapter.moe import MoEOutput, SparseMoE
 
 STATE_DIM = ACTION_DIM = 7
@@ -210,6 +213,8 @@ def full_size(host: Host) -> dict:
         prefix_tokens = seen["args"][0].shape[1]
         release_config = replace(wrapped.force_adapter_config, horizon=prefix_tokens + 1)
         release_once = flops(lambda: FVLMoE(release_config)(*seen["args"]))
+        unwrap_policy(wrapped)
+        others = {fusion: fusion_cost(host, base, batch, fusion, base_chunk, base_train) for fusion in OTHER_FUSIONS}
     return {
         "config": f"{host.full_config}, {host.full_device} device",
         "prefix_tokens": prefix_tokens,
@@ -230,6 +235,29 @@ def full_size(host: Host) -> dict:
         "release_habit_flops_per_chunk": steps * release_once,
         "release_habit_flops_per_chunk_fraction": steps * release_once / base_chunk,
         "release_habit_note": f"FVLMoE over all {prefix_tokens + 1} tokens, recomputed at each of {steps} steps",
+        "other_fusions": others,
+        "other_fusions_note": "the ablations' force token lengthens the prefix (*_before_vlm: the VLM and every "
+        "suffix token's attention see one more token) or the suffix (concat_after_vlm: one more expert token "
+        f"at each denoising step); the prefix has {prefix_tokens} tokens. state_concat costs what the base "
+        "does: the force fills columns of the padded state the base projects anyway",
+    }
+
+
+OTHER_FUSIONS = FORCE_TOKEN_FUSIONS  # state_concat: the same FLOPs as the base (the padded state is as wide)
+
+
+def fusion_cost(host: Host, base: PreTrainedPolicy, batch: dict, fusion: str, base_chunk: int, base_train: int) -> dict:
+    """``fusion``'s parameters and FLOPs over the base's (``base`` is wrapped, measured and unwrapped)."""
+    wrapped = wrap_policy(base, ForceAdapterConfig(fusion=fusion))
+    try:
+        module = getattr(wrapped.model, "force_adapter", None)
+        chunk, train = chunk_and_train_flops(host, wrapped, batch)
+    finally:
+        unwrap_policy(wrapped)
+    return {
+        "adapter_params": count_params(module) if module is not None else 0,
+        "flops_per_chunk_fraction": (chunk - base_chunk) / base_chunk,
+        "flops_per_train_step_fraction": (train - base_train) / base_train,
     }
 
 

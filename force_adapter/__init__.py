@@ -1,6 +1,7 @@
 """force-adapter: give pi0-style vision-language-action policies a sense of touch (ForceVLA)."""
 
 from .config import ConfigError, ForceAdapterConfig, HostSpec
+from .force_token import ForceToken, ForceTokenOutput
 from .fvlmoe import FVLMoE, FVLMoEOutput
 from .hosts import PolicyHost, find_host, register_host, registered_hosts
 from .moe import RouterStats, SparseMoE
@@ -10,6 +11,8 @@ __all__ = [
     "ConfigError",
     "FVLMoE",
     "FVLMoEOutput",
+    "ForceToken",
+    "ForceTokenOutput",
     "ForceAdapterConfig",
     "HostSpec",
     "PolicyHost",

@@ -13,10 +13,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
-Fusion = Literal["fvlmoe", "state_concat", "none"]
+Fusion = Literal["fvlmoe", "state_concat", "none", "linear_before_vlm", "moe_before_vlm", "concat_after_vlm"]
 Injection = Literal["suffix_embeddings", "expert_output"]
 
 FUSIONS: tuple[str, ...] = get_args(Fusion)
+FORCE_TOKEN_FUSIONS = ("linear_before_vlm", "moe_before_vlm", "concat_after_vlm")  # the paper's ablations
 INJECTIONS: tuple[str, ...] = get_args(Injection)
 
 
@@ -53,7 +54,12 @@ class ForceAdapterConfig:
         default="fvlmoe",
         metadata={
             "help": "'fvlmoe' (ForceVLA), 'state_concat' (the paper's 'pi0 w/ F' baseline: force appended to the "
-            "state) or 'none' (the base policy, force ignored: the 'pi0 w/o F' baseline)."
+            "state), 'none' (the base policy, force ignored: the 'pi0 w/o F' baseline), or one of the paper's "
+            "ablations (Table 2): 'linear_before_vlm' (a linearly projected force token appended to the VLM's "
+            "prefix and processed by the VLM), 'moe_before_vlm' (that token passed through a sparse MoE first), "
+            "'concat_after_vlm' (the projected token joins the action expert's input after the VLM, no FVLMoE). "
+            "An added token takes attention from the others even when it is zero, so a fresh wrap of an "
+            "ablation does not equal its base."
         },
     )
     injection: Injection = field(
@@ -124,6 +130,21 @@ class ForceAdapterConfig:
     def reads_force(self) -> bool:
         """Whether the policy reads the force at all (every fusion but ``none``)."""
         return self.fusion != "none"
+
+    @property
+    def uses_force_token(self) -> bool:
+        """Whether the force enters as one token (the ablations) rather than through FVLMoE or the state."""
+        return self.fusion in FORCE_TOKEN_FUSIONS
+
+    @property
+    def model_reads_force(self) -> bool:
+        """Whether the policy's inner model takes the force (FVLMoE or a force token), not its state."""
+        return self.fusion == "fvlmoe" or self.uses_force_token
+
+    @property
+    def fresh_equals_base(self) -> bool:
+        """Whether a freshly wrapped policy (zero-initialized output) acts exactly as its base."""
+        return not self.uses_force_token
 
     @property
     def is_resolved(self) -> bool:

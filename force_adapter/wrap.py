@@ -7,6 +7,7 @@ from typing import TypeVar
 from torch import nn
 
 from .config import ForceAdapterConfig
+from .force_token import ForceToken
 from .fvlmoe import FVLMoE
 from .hosts import PolicyHost, find_host
 
@@ -33,9 +34,18 @@ def attach_adapter(host: PolicyHost, policy: P, config: ForceAdapterConfig) -> P
     from its constructor.
     """
     config = config.resolve(host.spec(policy))
-    adapter = FVLMoE(config) if config.fusion == "fvlmoe" else None
-    host.attach(policy, adapter, config)
+    host.attach(policy, build_adapter(config), config)
     return policy
+
+
+def build_adapter(config: ForceAdapterConfig) -> nn.Module | None:
+    """The module a fusion attaches to the model: FVLMoE, a force token, or None (``state_concat``:
+    the policy's own state takes the force; ``none``: ignored)."""
+    if config.fusion == "fvlmoe":
+        return FVLMoE(config)
+    if config.uses_force_token:
+        return ForceToken(config)
+    return None
 
 
 def unwrap_policy(policy: P) -> P:

@@ -16,7 +16,11 @@ from .machine import describe
 from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, READS_FORCE, Plan
 from .stats import intervals_overlap, wilson_interval
 
-FUSION_NAMES = {"none": "pi0 (no force)", "state_concat": "pi0 + force in state", "fvlmoe": "pi0 + FVLMoE (ForceVLA)"}
+FUSION_NAMES = {
+    "none": "pi0 (no force)", "state_concat": "pi0 + force in state", "fvlmoe": "pi0 + FVLMoE (ForceVLA)",
+    "linear_before_vlm": "force token before the VLM", "moe_before_vlm": "MoE force token before the VLM",
+    "concat_after_vlm": "force token after the VLM (no FVLMoE)",
+}  # fmt: skip
 MEASURES = {
     "insertion_depth_mm": "insertion depth (mm)", "max_stroke_fraction": "stroke fraction",
     "wiped_fraction": "wiped fraction", "in_band_fraction": "in-band fraction",

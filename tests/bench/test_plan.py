@@ -1,7 +1,7 @@
 """Plans: the shipped ones load, and every bad key, task, variant, fusion or seed range is refused by name."""
 
 import pytest
-from force_adapter_bench.plan import FORCE_REPLAY, FORCE_ZERO, NOISY_SENSOR, NOMINAL, load_plan, parse_plan
+from force_adapter_bench.plan import FORCE_REPLAY, FORCE_ZERO, FUSIONS, NOISY_SENSOR, NOMINAL, load_plan, parse_plan
 
 MINIMAL = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
 
@@ -21,6 +21,13 @@ def test_the_host_plans_run_one_task_without_and_with_the_adapter_on_each_new_ho
         plan = load_plan(name)
         assert (plan.policy_type, plan.tasks, plan.fusions) == (policy_type, ("press_pump",), ("none", "fvlmoe"))
         assert plan.eval.episodes >= 50 and plan.eval.seed >= plan.record.seed + 3 * plan.record.episodes
+
+
+def test_the_ablations_plan_compares_every_fusion_on_insert_plug_with_the_paper_plans_training():
+    ablations, paper = load_plan("ablations"), load_plan("paper")
+    assert ablations.tasks == ("insert_plug",) and set(ablations.fusions) == set(FUSIONS)
+    assert (ablations.train, ablations.record, ablations.image_size) == (paper.train, paper.record, paper.image_size)
+    assert ablations.eval.episodes >= 50 and ablations.eval.sensitivity
 
 
 def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_generalization():
@@ -53,14 +60,15 @@ def test_bad_plans_are_refused_naming_the_field(text, message):
 
 def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
     with pytest.raises(
-        ValueError, match=r"unknown plan 'nope'; shipped plans: \['demo', 'hosts_pi05', 'hosts_smolvla', 'paper'"
+        ValueError,
+        match=r"unknown plan 'nope'; shipped plans: \['ablations', 'demo', 'hosts_pi05', 'hosts_smolvla', 'paper'",
     ):
         load_plan("nope")
     with pytest.raises(FileNotFoundError, match="does not exist"):
         load_plan(tmp_path / "missing.toml")
 
 
-@pytest.mark.parametrize("name", ["demo", "paper", "hosts_pi05", "hosts_smolvla"])
+@pytest.mark.parametrize("name", ["demo", "paper", "hosts_pi05", "hosts_smolvla", "ablations"])
 def test_each_shipped_plans_policy_fields_build_its_policy_type(name):
     import lerobot_policy_pi0_force  # noqa: F401
     import lerobot_policy_pi05_force  # noqa: F401  (registers the types, as LeRobot's plugin discovery does)

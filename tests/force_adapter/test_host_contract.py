@@ -15,7 +15,8 @@ import pytest
 import torch
 from safetensors.torch import load_file, save_file
 
-from force_adapter import ForceAdapterConfig, FVLMoE, find_host, register_host, unwrap_policy, wrap_policy
+from force_adapter import ForceAdapterConfig, ForceToken, FVLMoE, find_host, register_host, unwrap_policy, wrap_policy
+from force_adapter.config import FORCE_TOKEN_FUSIONS
 from force_adapter.lora import apply_lora, load_lora, merge_lora, save_lora
 from force_adapter.testing import HostCase, ToyHost, toy_case
 
@@ -169,3 +170,31 @@ def test_a_checkpoint_round_trips_and_a_missing_weight_is_refused(name, tmp_path
 
 def test_every_real_host_has_checkpoints():
     assert {"lerobot_pi0", "lerobot_pi05", "lerobot_smolvla"} <= set(CHECKPOINT_CASES)
+
+
+@pytest.mark.parametrize("fusion", FORCE_TOKEN_FUSIONS)
+@pytest.mark.parametrize("name", CHECKPOINT_CASES)  # the real hosts (the toy host takes fvlmoe only)
+def test_an_ablations_force_token_is_read_once_per_chunk_trained_and_saved(name, fusion, tmp_path):
+    case = CASES[name]()
+    batch = case.make_batch()
+    fresh = wrap_policy(case.make_policy(0), ForceAdapterConfig(fusion=fusion))
+    assert not fresh.force_adapter_config.fresh_equals_base  # as documented: the added token takes attention
+    assert not torch.equal(case.actions(fresh, batch), case.actions(case.make_policy(0), batch))
+    policy = wrap_policy(case.make_policy(0), ForceAdapterConfig(fusion=fusion, zero_init_output=False, num_experts=2))
+    token = policy.model.force_adapter
+    assert isinstance(token, ForceToken) and (token.moe is not None) == (fusion == "moe_before_vlm")
+    case.loss(policy, batch).backward()
+    assert token.proj.weight.grad is not None and token.proj.weight.grad.abs().sum() > 0
+    calls = []
+    handle = token.register_forward_hook(lambda *_: calls.append(1))
+    try:
+        actions = case.actions(policy, batch)
+    finally:
+        handle.remove()
+    assert len(calls) == 1  # once per chunk, not per denoising step
+    flipped = {**batch, "observation.force": -batch["observation.force"]}
+    assert not torch.allclose(actions, case.actions(policy, flipped))
+    case.save(policy, tmp_path)
+    assert torch.equal(case.actions(case.load(tmp_path), batch), actions)
+    base = unwrap_policy(policy)
+    assert not hasattr(base.model, "force_adapter") and type(base.model) is type(case.make_policy(0).model)

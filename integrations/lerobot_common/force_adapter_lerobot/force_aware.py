@@ -8,8 +8,11 @@ force from the batch and hands it to the model for one call; the model runs
     prefix (VLM, once) -> FVLMoE(VLM output, force) -> suffix (expert) + guidance,
 
 where at inference the prefix and FVLMoE run once per action chunk and the guidance is reused at
-every denoising step. What is generic lives here; a host adds its model's ``forward`` /
-``sample_actions`` and its policy's batch handling.
+every denoising step. The ablations place a force token instead (`force_adapter.ForceToken`): at
+the prefix's end (``*_before_vlm``, so the VLM processes it) or at the suffix's start
+(``concat_after_vlm``, in a block of its own that the action tokens attend to). What is generic
+lives here; a host adds its model's ``forward`` / ``sample_actions`` (calling `_fused_prefix`,
+`_guidance`, `_guided_suffix` and `_guided_output` at its seams) and its policy's batch handling.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from force_adapter.force_input import get_force
 from .weights import FORCE_CONFIG_FILE, checkpoint_file, hub_kwargs, load_strict
 
 ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
+Masked = tuple[Tensor, Tensor, Tensor]  # a sequence [b, s, w] with its pad and attention masks [b, s]
 
 
 class ForceAwareModel:
@@ -60,25 +64,48 @@ class ForceAwareModel:
             )
         return self._force
 
-    def _guidance(self, prefix_out: Tensor, prefix_pad_masks: Tensor, force: Tensor) -> Tensor:
-        """FVLMoE's H guidance tokens [b, H, D] from the VLM output [b, p, d] and the force [b, f]."""
-        if not self.force_adapter_config.vlm_gradient:
+    def _fused_prefix(self, embs: Tensor, pad_masks: Tensor, att_masks: Tensor, force: Tensor) -> Masked:
+        """The prefix [b, p, d] (and its pad and attention masks [b, p]); with a ``*_before_vlm``
+        fusion the force token is appended, in the last token's attention block."""
+        if self.force_adapter_config.fusion not in ("linear_before_vlm", "moe_before_vlm"):
+            return embs, pad_masks, att_masks
+        token = self._force_token(force)
+        return with_token(embs, pad_masks, att_masks, token, at_start=False)
+
+    def _guidance(self, prefix_out: Tensor, prefix_pad_masks: Tensor, force: Tensor) -> Tensor | None:
+        """What the suffix gets: FVLMoE's H guidance tokens [b, H, D] from the VLM output [b, p, d] and
+        the force [b, f]; ``concat_after_vlm``'s force token [b, 1, D]; None when the prefix has it."""
+        cfg = self.force_adapter_config
+        if cfg.fusion == "concat_after_vlm":
+            return self._force_token(force)
+        if cfg.fusion != "fvlmoe":
+            return None
+        if not cfg.vlm_gradient:
             prefix_out = prefix_out.detach()
         out = getattr(self, ADAPTER_ATTR)(prefix_out, prefix_pad_masks, force)
         self.last_adapter_output = out
         return out.guidance
 
-    def _guided_suffix(self, embs: Tensor, guidance: Tensor) -> Tensor:
-        """The suffix embeddings [b, s, D] with the guidance added to their last H tokens (paper)."""
-        if self.force_adapter_config.injection != "suffix_embeddings":
-            return embs
+    def _force_token(self, force: Tensor) -> Tensor:
+        out = getattr(self, ADAPTER_ATTR)(force)
+        self.last_adapter_output = out
+        return out.token
+
+    def _guided_suffix(self, embs: Tensor, pad_masks: Tensor, att_masks: Tensor, guidance: Tensor | None) -> Masked:
+        """The suffix [b, s, D] (and its masks): FVLMoE's guidance added to its last H tokens (paper),
+        or ``concat_after_vlm``'s force token placed first, in an attention block of its own."""
+        cfg = self.force_adapter_config
+        if cfg.fusion == "concat_after_vlm":
+            return with_token(embs, pad_masks, att_masks, guidance, at_start=True)
+        if guidance is None or cfg.injection != "suffix_embeddings":
+            return embs, pad_masks, att_masks
         horizon = guidance.shape[1]
         tail = embs[:, -horizon:] + guidance.to(embs.dtype)
-        return torch.cat([embs[:, :-horizon], tail], dim=1)
+        return torch.cat([embs[:, :-horizon], tail], dim=1), pad_masks, att_masks
 
-    def _guided_output(self, out: Tensor, guidance: Tensor) -> Tensor:
-        """The expert's last H outputs [b, H, D] with the guidance added (the released code)."""
-        if self.force_adapter_config.injection != "expert_output":
+    def _guided_output(self, out: Tensor, guidance: Tensor | None) -> Tensor:
+        """The expert's last H outputs [b, H, D] with FVLMoE's guidance added (the released code)."""
+        if self.force_adapter_config.fusion != "fvlmoe" or self.force_adapter_config.injection != "expert_output":
             return out
         return out + guidance.to(out.dtype)
 
@@ -96,6 +123,19 @@ class ForceAwareModel:
             prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
             execution_horizon=kwargs.get("execution_horizon"),
         )
+
+
+def with_token(embs: Tensor, pad_masks: Tensor, att_masks: Tensor, token: Tensor, at_start: bool) -> Masked:
+    """``token`` [b, 1, w] added to the sequence ``embs`` [b, s, w] and its masks [b, s] (LeRobot's
+    convention: an attention mask of 1 starts a block that attends to every earlier block). At the
+    start it is a block of its own; at the end it joins the last token's block."""
+    token = token.to(embs.dtype)
+    valid = pad_masks.new_ones(pad_masks.shape[0], 1)
+    if at_start:
+        opens = att_masks.new_ones(att_masks.shape[0], 1)
+        return (torch.cat([token, embs], 1), torch.cat([valid, pad_masks], 1), torch.cat([opens, att_masks], 1))
+    joins = att_masks.new_zeros(att_masks.shape[0], 1)
+    return torch.cat([embs, token], 1), torch.cat([pad_masks, valid], 1), torch.cat([att_masks, joins], 1)
 
 
 class ForceAwarePolicy:
@@ -123,8 +163,9 @@ class ForceAwarePolicy:
         return get_force(batch, cfg.force_key, cfg.force_dim, batch[OBS_LANGUAGE_TOKENS].shape[0], device)
 
     def _model_force(self, batch: dict[str, Tensor]) -> contextlib.AbstractContextManager:
-        """The model's force for one call: only FVLMoE's model takes it (``none`` ignores the force)."""
-        if self.force_adapter_config.fusion != "fvlmoe":
+        """The model's force for one call, when the model takes it (FVLMoE, a force token; ``state_concat``
+        goes through the state, ``none`` ignores the force)."""
+        if not self.force_adapter_config.model_reads_force:
             return contextlib.nullcontext()
         return self.model.force_input(self._force(batch))
 
@@ -133,7 +174,7 @@ class ForceAwarePolicy:
         with self._model_force(batch):
             loss, info = super().forward(batch, *args, **kwargs)
         cfg = self.force_adapter_config
-        if cfg.fusion == "fvlmoe" and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
+        if cfg.fusion in ("fvlmoe", "moe_before_vlm") and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
             out = self.model.last_adapter_output
             loss = loss + out.aux_loss
             info["action_loss"] = info["loss"]

@@ -1,8 +1,8 @@
 """`LeRobotHost`: the `PolicyHost` skeleton for LeRobot's flow-matching policies.
 
 Wrapping swaps the policy's class for ``ForceAware<Policy>`` (the host's policy mixin placed before
-it) and, with FVLMoE, the inner model's for ``ForceAware<Model>``, attaching the adapter at
-``model.force_adapter``; unwrapping restores both classes and removes what was added. A host
+it) and, when the model takes the force (FVLMoE, a force token), the inner model's for
+``ForceAware<Model>``, attaching the adapter at ``model.force_adapter``; unwrapping restores both classes and removes what was added. A host
 subclass names its classes and modules and says how to read its sizes (`spec`).
 """
 
@@ -72,7 +72,7 @@ class LeRobotHost:
         if not isinstance(model, self.model_class):
             raise TypeError(f"policy.model must be a {self.model_class.__name__}, got {type(model).__name__}")
         self.check_fusion(policy, config)
-        if config.fusion == "fvlmoe":
+        if adapter is not None:  # FVLMoE or a force token: the model takes the force
             parameter = next(model.parameters())
             model.add_module(ADAPTER_ATTR, adapter.to(parameter.device))
             model.force_adapter_config = config
@@ -85,11 +85,10 @@ class LeRobotHost:
         return policy.force_adapter_config
 
     def full_training_modules(self, policy: nn.Module) -> list[str]:
-        names = {
-            "fvlmoe": [f"model.{ADAPTER_ATTR}"],
-            "state_concat": list(self.state_concat_modules),  # their new input columns (the force) start at init
-            "none": [],
-        }[policy.force_adapter_config.fusion]
+        config = policy.force_adapter_config
+        names = [f"model.{ADAPTER_ATTR}"] if config.model_reads_force else []
+        if config.fusion == "state_concat":
+            names = list(self.state_concat_modules)  # their new input columns (the force) start at init
         if hasattr(policy, RNG_ATTR):  # a registered type: its buffers must be saved for exact resumes
             names.append(RNG_ATTR)
         return names

@@ -32,24 +32,31 @@ class ForceAwarePI0Model(ForceAwareModel, PI0Pytorch):
         time: Tensor,
         prefix_pad_masks: Tensor,
         prefix_keys_values: list[KeyValue],
-        guidance: Tensor,
+        guidance: Tensor | None,
     ) -> Tensor:
         """The expert's velocity [b, H, A] for the noisy actions ``x_t``, with guidance injected."""
         embs, pad_masks, att_masks, _ = self.embed_suffix(state, x_t, time)
-        embs = self._guided_suffix(embs, guidance)
+        embs, pad_masks, att_masks = self._guided_suffix(embs, pad_masks, att_masks, guidance)
         out = run_suffix(self, embs, pad_masks, att_masks, prefix_pad_masks, prefix_keys_values)
         out = self._guided_output(out[:, -self.config.chunk_size :], guidance)
         return self._apply_checkpoint(self.action_out_proj, out.to(torch.float32))
 
+    def _prefix_guidance(
+        self, images, img_masks, lang_tokens, lang_masks
+    ) -> tuple[Tensor, list[KeyValue], Tensor | None]:
+        """The prefix's pad mask, its keys/values, and what the suffix gets from the VLM output and the force."""
+        force = self._take_force()
+        embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks)
+        embs, pad_masks, att_masks = self._fused_prefix(embs, pad_masks, att_masks, force)
+        prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
+        return pad_masks, keys_values, self._guidance(prefix_out, pad_masks, force)
+
     def forward(self, images, img_masks, lang_tokens, lang_masks, state, actions, noise, time) -> Tensor:
         """Training loss per element [b, H, A], as `PI0Pytorch.forward`, through the split pass."""
-        force = self._take_force()
         time_expanded = time[:, None, None]
         x_t = time_expanded * noise + (1 - time_expanded) * actions
         u_t = noise - actions
-        embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks)
-        prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
-        guidance = self._guidance(prefix_out, pad_masks, force)
+        pad_masks, keys_values, guidance = self._prefix_guidance(images, img_masks, lang_tokens, lang_masks)
         v_t = self._velocity(state, x_t, time, pad_masks, keys_values, guidance)
         return F.mse_loss(u_t, v_t, reduction="none")
 
@@ -58,14 +65,11 @@ class ForceAwarePI0Model(ForceAwareModel, PI0Pytorch):
         self, images, img_masks, lang_tokens, lang_masks, state, noise=None, num_steps=None, **kwargs
     ) -> Tensor:
         """Denoise an action chunk as `PI0Pytorch.sample_actions`; FVLMoE runs once per chunk."""
-        force = self._take_force()
         num_steps = num_steps or self.config.num_inference_steps
         if noise is None:
             shape = (state.shape[0], self.config.chunk_size, self.config.max_action_dim)
             noise = self.sample_noise(shape, state.device)
-        embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks)
-        prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
-        guidance = self._guidance(prefix_out, pad_masks, force)
+        pad_masks, keys_values, guidance = self._prefix_guidance(images, img_masks, lang_tokens, lang_masks)
         return self._denoise(
             lambda x_t, time: self._velocity(state, x_t, time, pad_masks, keys_values, guidance),
             noise,

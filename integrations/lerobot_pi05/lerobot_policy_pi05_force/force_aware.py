@@ -25,19 +25,25 @@ class ForceAwarePI05Model(ForceAwareModel, PI05Pytorch):
     """pi05's model with the split pass; the force comes from `ForceAwarePI05Policy` per call."""
 
     def _velocity(
-        self, x_t: Tensor, time: Tensor, prefix_pad_masks: Tensor, prefix_keys_values: list[KeyValue], guidance: Tensor
+        self,
+        x_t: Tensor,
+        time: Tensor,
+        prefix_pad_masks: Tensor,
+        prefix_keys_values: list[KeyValue],
+        guidance: Tensor | None,
     ) -> Tensor:
         """The expert's velocity [b, H, A] for the noisy actions ``x_t``, with guidance injected."""
         embs, pad_masks, att_masks, adarms_cond = self.embed_suffix(x_t, time)
-        embs = self._guided_suffix(embs, guidance)
+        embs, pad_masks, att_masks = self._guided_suffix(embs, pad_masks, att_masks, guidance)
         out = run_suffix(self, embs, pad_masks, att_masks, prefix_pad_masks, prefix_keys_values, adarms_cond)
         out = self._guided_output(out[:, -self.config.chunk_size :], guidance)
         return self._apply_checkpoint(self.action_out_proj, out.to(torch.float32))
 
-    def _prefix_guidance(self, images, img_masks, tokens, masks) -> tuple[Tensor, list[KeyValue], Tensor]:
-        """The prefix's pad mask, its keys/values, and FVLMoE's guidance from its output and the force."""
+    def _prefix_guidance(self, images, img_masks, tokens, masks) -> tuple[Tensor, list[KeyValue], Tensor | None]:
+        """The prefix's pad mask, its keys/values, and what the suffix gets from the VLM output and the force."""
         force = self._take_force()
         embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, tokens, masks)
+        embs, pad_masks, att_masks = self._fused_prefix(embs, pad_masks, att_masks, force)
         prefix_out, keys_values = run_prefix(self, embs, pad_masks, att_masks)
         return pad_masks, keys_values, self._guidance(prefix_out, pad_masks, force)
 

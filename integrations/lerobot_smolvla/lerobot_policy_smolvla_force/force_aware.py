@@ -29,21 +29,22 @@ class ForceAwareSmolVLAModel(ForceAwareModel, VLAFlowMatching):
     """SmolVLA's model with the split pass; the force comes from `ForceAwareSmolVLAPolicy` per call."""
 
     def _velocity(
-        self, x_t: Tensor, time: Tensor, prefix_pad_masks: Tensor, cache: DynamicCache, guidance: Tensor
+        self, x_t: Tensor, time: Tensor, prefix_pad_masks: Tensor, cache: DynamicCache, guidance: Tensor | None
     ) -> Tensor:
         """The expert's velocity [b, H, A] for the noisy actions ``x_t``, with guidance injected."""
         embs, pad_masks, att_masks = self.embed_suffix(x_t, time)
-        embs = self._guided_suffix(embs, guidance)
+        embs, pad_masks, att_masks = self._guided_suffix(embs, pad_masks, att_masks, guidance)
         out = run_suffix(self, embs, pad_masks, att_masks, prefix_pad_masks, cache)
         out = self._guided_output(out[:, -self.config.chunk_size :], guidance)
         return self.action_out_proj(out.to(torch.float32))
 
     def _prefix_guidance(
         self, images, img_masks, lang_tokens, lang_masks, state
-    ) -> tuple[Tensor, DynamicCache, Tensor]:
-        """The prefix's pad mask, its cache, and FVLMoE's guidance from the VLM output and the force."""
+    ) -> tuple[Tensor, DynamicCache, Tensor | None]:
+        """The prefix's pad mask, its cache, and what the suffix gets from the VLM output and the force."""
         force = self._take_force()
         embs, pad_masks, att_masks = self.embed_prefix(images, img_masks, lang_tokens, lang_masks, state=state)
+        embs, pad_masks, att_masks = self._fused_prefix(embs, pad_masks, att_masks, force)
         prefix_out, cache = run_prefix(self, embs, pad_masks, att_masks)
         return pad_masks, cache, self._guidance(prefix_out, pad_masks, force)
 

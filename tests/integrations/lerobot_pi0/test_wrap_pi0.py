@@ -135,8 +135,11 @@ def test_gradient_checkpointing_gives_the_same_loss_and_gradients(make_policy, m
             torch.testing.assert_close(param.grad, grads[name].grad, rtol=1e-4, atol=1e-6, msg=name)
 
 
-def test_auxiliary_losses_are_added_to_the_loss_and_reported(make_policy, make_batch):
-    config = ForceAdapterConfig(load_balance_coef=0.01, router_z_loss_coef=0.001, zero_init_output=False)
+@pytest.mark.parametrize("fusion", ["fvlmoe", "moe_before_vlm"])
+def test_auxiliary_losses_are_added_to_the_loss_and_reported(make_policy, make_batch, fusion):
+    config = ForceAdapterConfig(
+        fusion=fusion, load_balance_coef=0.01, router_z_loss_coef=0.001, zero_init_output=False, num_experts=2
+    )
     policy = wrap_policy(make_policy(), config)
     loss, info = seeded(lambda: policy.forward(make_batch()))
     out = policy.model.last_adapter_output
