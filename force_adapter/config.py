@@ -13,12 +13,14 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
+HistoryTokens = Literal["each", "summary"]
 Fusion = Literal["fvlmoe", "state_concat", "none", "linear_before_vlm", "moe_before_vlm", "concat_after_vlm"]
 Injection = Literal["suffix_embeddings", "expert_output"]
 
 FUSIONS: tuple[str, ...] = get_args(Fusion)
 FORCE_TOKEN_FUSIONS = ("linear_before_vlm", "moe_before_vlm", "concat_after_vlm")  # the paper's ablations
 INJECTIONS: tuple[str, ...] = get_args(Injection)
+HISTORY_TOKENS: tuple[str, ...] = get_args(HistoryTokens)
 
 
 class ConfigError(Exception):
@@ -93,13 +95,36 @@ class ForceAdapterConfig:
     zero_init_output: bool = field(
         default=True, metadata={"help": "Zero-init the output projection: a fresh wrap acts like the base."}
     )
+    force_history: int = field(
+        default=1,
+        metadata={
+            "help": "Readings FVLMoE sees: the last K, the current one last (training batches carry them under "
+            "'<force_key>_history' [B, K, f]; at inference the policy keeps them, reset with the policy). 1: the "
+            "current reading only."
+        },
+    )
+    force_history_tokens: HistoryTokens = field(
+        default="each",
+        metadata={
+            "help": "How K > 1 readings enter FVLMoE: 'each' (K force tokens, one projection plus a learned "
+            "position per reading) or 'summary' (one token, Linear(K * f -> d) of them all)."
+        },
+    )
+    future_force_coef: float = field(
+        default=0.0,
+        metadata={
+            "help": "Weight of an auxiliary loss: a head predicts the next H readings (normalized) from FVLMoE's H "
+            "output tokens, against training batches' '<force_key>_future' [B, H, f]. 0: no head."
+        },
+    )
 
     def __post_init__(self) -> None:
         _check_choice("fusion", self.fusion, FUSIONS)
         _check_choice("injection", self.injection, INJECTIONS)
+        _check_choice("force_history_tokens", self.force_history_tokens, HISTORY_TOKENS)
         if not isinstance(self.force_key, str) or not self.force_key:
             raise ConfigError(f"force_key must be a non-empty string, got {self.force_key!r}")
-        for name in ("force_dim", "num_heads", "num_experts", "top_k"):
+        for name in ("force_dim", "num_heads", "num_experts", "top_k", "force_history"):
             check_positive_int(name, getattr(self, name))
         for name in ("vlm_width", "expert_width", "horizon", "head_dim", "expert_hidden"):
             if getattr(self, name) is not None:
@@ -108,16 +133,22 @@ class ForceAdapterConfig:
             raise ConfigError(f"top_k must be <= num_experts ({self.num_experts}), got {self.top_k}")
         if not self.mlp_ratio > 0:
             raise ConfigError(f"mlp_ratio must be > 0, got {self.mlp_ratio}")
-        for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter", "mlp_ratio"):
+        for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter", "mlp_ratio", "future_force_coef"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 raise ConfigError(f"{name} must be a finite number, got {value!r}")
-        for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter"):
+        for name in ("load_balance_coef", "router_z_loss_coef", "router_jitter", "future_force_coef"):
             if not getattr(self, name) >= 0:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
         for name in ("vlm_gradient", "zero_init_output"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        for name, used in (
+            ("force_history", self.force_history > 1),
+            ("future_force_coef", self.future_force_coef > 0),
+        ):
+            if used and self.fusion != "fvlmoe":
+                raise ConfigError(f"{name} is an option of FVLMoE (fusion='fvlmoe'), got fusion={self.fusion!r}")
         if self.router_jitter >= 1:
             raise ConfigError(f"router_jitter must be < 1 (noise is U(1-eps, 1+eps)), got {self.router_jitter}")
         if self.vlm_width is not None and self.head_dim is None and self.vlm_width % self.num_heads:
@@ -147,6 +178,16 @@ class ForceAdapterConfig:
         return not self.uses_force_token
 
     @property
+    def force_history_key(self) -> str:
+        """The training batches' key of the last ``force_history`` readings [B, K, f]."""
+        return f"{self.force_key}_history"
+
+    @property
+    def future_force_key(self) -> str:
+        """The training batches' key of the next H readings [B, H, f], the future-force head's target."""
+        return f"{self.force_key}_future"
+
+    @property
     def is_resolved(self) -> bool:
         """True once every width and the horizon are known."""
         return None not in (self.vlm_width, self.expert_width, self.horizon)
@@ -158,7 +199,14 @@ class ForceAdapterConfig:
             given = getattr(self, name)
             if given is not None and given != expected:
                 raise ConfigError(f"{name}={given} disagrees with the host policy, which has {name}={expected}")
-        return dataclasses.replace(self, **values)
+        resolved = dataclasses.replace(self, **values)
+        tokens = resolved.force_history if resolved.force_history_tokens == "each" else 1
+        if tokens > resolved.horizon:
+            raise ConfigError(
+                f"force_history={resolved.force_history} force tokens do not fit the {resolved.horizon} guidance "
+                "tokens (the horizon); use fewer readings or force_history_tokens='summary'"
+            )
+        return resolved
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

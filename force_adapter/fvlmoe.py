@@ -7,6 +7,11 @@ Sequence: ``[VLM output tokens; force token]`` (n + 1 tokens), where the force t
 ``Linear(f -> d)(force)``. One pre-LayerNorm encoder block (masked multi-head attention, MLP),
 then a sparse MoE with a residual around it, then ``Linear(d -> D)``.
 
+With a force history of ``K`` readings (``force`` [b, K, f]) the sequence ends with K force tokens
+(``force_history_tokens='each'``: the shared projection plus a learned position per reading) or one
+``Linear(K * f -> d)`` token (``'summary'``). With ``future_force_coef > 0`` a head ``Linear(d -> f)``
+reads the H tokens before the output projection: token i predicts the reading i + 1 steps ahead.
+
 Which tokens are the H guidance tokens: the last H *valid* tokens of ``[VLM output; force
 token]`` in sequence order. Padded prompt tokens and masked cameras are skipped, so the window is
 the force token, preceded by the last H - 1 valid VLM tokens (the end of the prompt, then image
@@ -39,6 +44,7 @@ class FVLMoEOutput(NamedTuple):
     load_balance_loss: Tensor
     router_z_loss: Tensor
     router: RouterStats  # over the valid guidance tokens, flattened to [b*H] rows
+    future_force: Tensor | None = None  # [b, H, f], the next H readings predicted (future_force_coef > 0)
 
 
 class FVLMoE(nn.Module):
@@ -51,7 +57,12 @@ class FVLMoE(nn.Module):
         d = config.vlm_width
         self.config = config
         self.horizon = config.horizon
-        self.force_proj = nn.Linear(config.force_dim, d)
+        self.history = config.force_history
+        summary = self.history > 1 and config.force_history_tokens == "summary"
+        self.force_proj = nn.Linear(config.force_dim * (self.history if summary else 1), d)
+        # 'each': one learned position per reading, the newest last
+        each = self.history > 1 and not summary
+        self.history_position = nn.Parameter(torch.randn(self.history, d) * 0.02) if each else None
         self.attn_norm = nn.LayerNorm(d)
         self.attn = MaskedAttention(d, config.num_heads, config.head_dim or d // config.num_heads)
         self.mlp_norm = nn.LayerNorm(d)
@@ -71,13 +82,16 @@ class FVLMoE(nn.Module):
         if config.zero_init_output:
             nn.init.zeros_(self.out_proj.weight)
             nn.init.zeros_(self.out_proj.bias)
+        self.future_force_head = nn.Linear(d, config.force_dim) if config.future_force_coef > 0 else None
 
     def forward(self, vl_tokens: Tensor, vl_valid: Tensor, force: Tensor) -> FVLMoEOutput:
-        """``vl_tokens`` [b, n, d], ``vl_valid`` [b, n] (bool, False = padding), ``force`` [b, f]."""
+        """``vl_tokens`` [b, n, d], ``vl_valid`` [b, n] (bool, False = padding), ``force`` [b, f]
+        (with a force history of K readings: [b, K, f], the newest last)."""
         dtype = self.force_proj.weight.dtype
-        force_token = self.force_proj(force.to(dtype))[:, None]  # [b, 1, d]
-        tokens = torch.cat([vl_tokens.to(dtype), force_token], dim=1)  # [b, n+1, d]
-        valid = torch.cat([vl_valid.bool(), vl_valid.new_ones(vl_valid.shape[0], 1, dtype=torch.bool)], dim=1)
+        force_tokens = self._force_tokens(force.to(dtype))  # [b, k, d]
+        tokens = torch.cat([vl_tokens.to(dtype), force_tokens], dim=1)  # [b, n+k, d]
+        always = vl_valid.new_ones(vl_valid.shape[0], force_tokens.shape[1], dtype=torch.bool)
+        valid = torch.cat([vl_valid.bool(), always], dim=1)
 
         window = guidance_window(valid, self.horizon)  # [b, H]
         normed = self.attn_norm(tokens)
@@ -89,7 +103,22 @@ class FVLMoE(nn.Module):
         x = x + moe.output.view_as(x)
         guidance = self.out_proj(x)
         aux = moe.load_balance_loss + moe.router_z_loss
-        return FVLMoEOutput(guidance, aux, moe.load_balance_loss, moe.router_z_loss, moe.stats)
+        future = self.future_force_head(x) if self.future_force_head is not None else None
+        return FVLMoEOutput(guidance, aux, moe.load_balance_loss, moe.router_z_loss, moe.stats, future)
+
+    def _force_tokens(self, force: Tensor) -> Tensor:
+        """The force's tokens [b, k, d]: one for a reading [b, f] or a summarized history, K for a history."""
+        if self.history == 1:
+            if force.ndim != 2:
+                raise ValueError(f"FVLMoE without a force history takes a force [b, f], got {list(force.shape)}")
+            return self.force_proj(force)[:, None]
+        if force.ndim != 3 or force.shape[1] != self.history:
+            raise ValueError(
+                f"FVLMoE with force_history={self.history} takes [b, {self.history}, f], got {list(force.shape)}"
+            )
+        if self.history_position is None:  # 'summary'
+            return self.force_proj(force.flatten(1))[:, None]
+        return self.force_proj(force) + self.history_position
 
 
 def guidance_window(valid: Tensor, horizon: int) -> Tensor:

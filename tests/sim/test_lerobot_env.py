@@ -14,7 +14,7 @@ from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.sensor import SensorModel
-from offline_assets import cli_size_args, install_tokenizer
+from offline_assets import cli_size_args, install_tokenizer, tiny_settings
 
 
 def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
@@ -61,3 +61,24 @@ def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, kind)
     videos = list((tmp_path / "eval" / "videos").rglob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
     assert 0.0 <= info["overall"]["avg_sum_reward"] <= 1.0
+
+
+def test_a_policy_with_a_force_history_and_a_future_force_head_trains_and_runs_in_lerobot_eval(tmp_path):
+    """The windows come from the dataset in training and from the policy's own readings in closed loop."""
+    install_tokenizer()
+    record("press_pump", 2, tmp_path / "data", seed=0, image_size=64, progress=False)
+    chunk = str(tiny_settings("pi0")["chunk_size"])  # the future window is one chunk of readings
+    run([str(BIN / "force-adapter-force-windows"), "--input-root", str(tmp_path / "data"), "--output-root",
+         str(tmp_path / "windows"), "--history", "3", "--future", chunk], tmp_path)  # fmt: skip
+    log = run([str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args("pi0"), "--policy.push_to_hub=false",
+               "--policy.force_adapter.force_history=3", "--policy.force_adapter.future_force_coef=0.5",
+               "--dataset.repo_id=local/windows", f"--dataset.root={tmp_path / 'windows'}", "--batch_size=2",
+               "--steps=2", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--wandb.enable=false",
+               f"--output_dir={tmp_path / 'train'}"], tmp_path)  # fmt: skip
+    assert "force_adapter/future_force_loss:" in log
+    checkpoint = tmp_path / "train" / "checkpoints" / "000002" / "pretrained_model"
+    run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=forcesim", "--env.task=press_pump",
+         "--env.image_size=64", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
+         f"--output_dir={tmp_path / 'eval'}"], tmp_path)  # fmt: skip
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1

@@ -60,7 +60,10 @@ class ForceConfigMixin:
             force = PolicyFeature(type=FeatureType.ENV, shape=(adapter.force_dim,))
             values["input_features"].setdefault(adapter.force_key, force)
         mode = base.normalization_mapping.get(FeatureType.ENV.value, NormalizationMode.MEAN_STD)
-        return cls(**values | {"force_adapter": adapter, "force_normalization": mode})
+        config = cls(**values | {"force_adapter": adapter, "force_normalization": mode})
+        for key, steps in config.force_windows().items():
+            config.input_features.setdefault(key, PolicyFeature(type=FeatureType.ENV, shape=(steps, adapter.force_dim)))
+        return config
 
     @property
     def force_key(self) -> str:
@@ -86,5 +89,29 @@ class ForceConfigMixin:
             raise ValueError(
                 f"feature {key!r} must have shape ({dim},) (force_adapter.force_dim), got {tuple(feature.shape)}"
             )
+        if feature.type is not FeatureType.ENV:
+            self.input_features[key] = PolicyFeature(type=FeatureType.ENV, shape=feature.shape)
+        for window, steps in self.force_windows().items():
+            self._check_force_window(window, steps)
+
+    def force_windows(self) -> dict[str, int]:
+        """The force windows the adapter trains on, key -> readings: the history (K > 1) and the future
+        (H, the chunk size, with ``future_force_coef > 0``)."""
+        adapter = self.force_adapter
+        windows = {adapter.force_history_key: adapter.force_history} if adapter.force_history > 1 else {}
+        if adapter.future_force_coef > 0:
+            windows[adapter.future_force_key] = self.chunk_size
+        return windows
+
+    def _check_force_window(self, key: str, steps: int) -> None:
+        """A window feature [steps, force_dim] from the dataset (typed ENV, normalized as the force)."""
+        feature, dim = self.input_features.get(key), self.force_adapter.force_dim
+        if feature is None:
+            raise ValueError(
+                f"{self.type} trains on {key!r} ({steps} readings of the force), but the input features are "
+                f"{sorted(self.input_features)}; add the windows to the dataset with force-adapter-force-windows"
+            )
+        if tuple(feature.shape) != (steps, dim):
+            raise ValueError(f"feature {key!r} must have shape ({steps}, {dim}), got {tuple(feature.shape)}")
         if feature.type is not FeatureType.ENV:
             self.input_features[key] = PolicyFeature(type=FeatureType.ENV, shape=feature.shape)

@@ -14,11 +14,12 @@ output. Videos are copied, not re-encoded (LeRobot's ``modify_features``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import shutil
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -52,20 +53,12 @@ def split_force(
 ) -> LeRobotDataset:
     """Write the converted copy of the dataset at ``input_root`` to ``output_root`` and return it."""
     input_root, output_root = Path(input_root), Path(output_root)
-    if output_root.exists():
-        raise FileExistsError(f"--output-root {output_root} already exists; choose a new folder")
-    if output_root.resolve() == input_root.resolve():
-        raise ValueError("--output-root must differ from --input-root: the input is never modified")
-    if output_root.resolve().is_relative_to(input_root.resolve()):
-        raise ValueError(f"--output-root {output_root} is inside --input-root {input_root}; write it elsewhere")
+    check_roots(input_root, output_root)
     if tare_frames < 0:
         raise ValueError(f"--tare-frames must be >= 0, got {tare_frames}")
-    if not (input_root / "meta" / "info.json").is_file():
-        what = "does not exist" if not input_root.exists() else "is not a LeRobot dataset (no meta/info.json)"
-        raise FileNotFoundError(f"--input-root {input_root} {what}")
     source = LeRobotDataset(input_repo_id or f"local/{input_root.name}", root=input_root)
     state_info = _check_source(source, force_slice)
-    state, episodes, frames = _read_states(source)
+    state, episodes, frames = read_column(source, OBS_STATE)
     shortest = min(int((episodes == e).sum()) for e in np.unique(episodes))
     if tare_frames > shortest:
         raise ValueError(
@@ -84,37 +77,59 @@ def split_force(
     force_info = {"dtype": "float32", "shape": (6,), "names": FORCE_NAMES}
     kept_info = {**state_info, "shape": (int(keep.sum()),), "names": _kept_names(state_info["names"], keep)}
     repo_id = output_repo_id or f"local/{output_root.name}"
-    output_root.parent.mkdir(parents=True, exist_ok=True)
-    # Scratch space under a fresh name beside the output (same file system: the final rename is atomic).
-    workspace = Path(tempfile.mkdtemp(prefix=f".{output_root.name}.", dir=output_root.parent))
-    scratch = [workspace / stage for stage in ("pass1", "pass2")]
-    try:
+    with scratch_beside(output_root) as workspace:
+        scratch = [workspace / stage for stage in ("pass1", "pass2")]
         if keep_in_state:
-            _modify(source, {FORCE_KEY: (force, force_info)}, None, scratch[1], repo_id)
+            modify(source, {FORCE_KEY: (force, force_info)}, None, scratch[1], repo_id)
         else:  # LeRobot cannot replace a feature in one pass: write the reduced state aside, then rename it
             add = {FORCE_KEY: (force, force_info), _KEPT_STATE: (state[:, keep], kept_info)}
-            moved = _modify(source, add, [OBS_STATE], scratch[0], repo_id)
-            _modify(moved, {OBS_STATE: (state[:, keep], kept_info)}, [_KEPT_STATE], scratch[1], repo_id)
+            moved = modify(source, add, [OBS_STATE], scratch[0], repo_id)
+            modify(moved, {OBS_STATE: (state[:, keep], kept_info)}, [_KEPT_STATE], scratch[1], repo_id)
         recompute_stats(LeRobotDataset(repo_id, root=scratch[1]))
         _check_result(LeRobotDataset(repo_id, root=scratch[1]), source)
         scratch[1].rename(output_root)
-    finally:
-        shutil.rmtree(workspace, ignore_errors=True)
     return LeRobotDataset(repo_id, root=output_root)
 
 
-def _modify(dataset: LeRobotDataset, add: dict, remove: list[str] | None, root: Path, repo_id: str) -> LeRobotDataset:
+def check_roots(input_root: Path, output_root: Path) -> None:
+    """A converter's folders: the input a LeRobot dataset, the output new and outside it (never the input)."""
+    if output_root.exists():
+        raise FileExistsError(f"--output-root {output_root} already exists; choose a new folder")
+    if output_root.resolve() == input_root.resolve():
+        raise ValueError("--output-root must differ from --input-root: the input is never modified")
+    if output_root.resolve().is_relative_to(input_root.resolve()):
+        raise ValueError(f"--output-root {output_root} is inside --input-root {input_root}; write it elsewhere")
+    if not (input_root / "meta" / "info.json").is_file():
+        what = "does not exist" if not input_root.exists() else "is not a LeRobot dataset (no meta/info.json)"
+        raise FileNotFoundError(f"--input-root {input_root} {what}")
+
+
+@contextlib.contextmanager
+def scratch_beside(output_root: Path) -> Iterator[Path]:
+    """A fresh scratch folder beside ``output_root`` (same file system: the final rename into place is
+    atomic), removed afterwards whatever happens, so an interrupted run leaves no partial output."""
+    output_root.parent.mkdir(parents=True, exist_ok=True)
+    workspace = Path(tempfile.mkdtemp(prefix=f".{output_root.name}.", dir=output_root.parent))
+    try:
+        yield workspace
+    finally:
+        shutil.rmtree(workspace, ignore_errors=True)
+
+
+def modify(dataset: LeRobotDataset, add: dict, remove: list[str] | None, root: Path, repo_id: str) -> LeRobotDataset:
+    """LeRobot's ``modify_features``: a copy at ``root`` with columns added and removed (videos copied)."""
     return modify_features(dataset, add_features=add, remove_features=remove, output_dir=root, repo_id=repo_id)
 
 
-def _read_states(source: LeRobotDataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """State [N, S] (float32), episode and frame indices [N], in dataset order (how LeRobot adds columns)."""
+def read_column(source: LeRobotDataset, key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``key``'s values [N, ...] (float32), episode and frame indices [N], in dataset order (how LeRobot
+    adds columns)."""
     table = source.hf_dataset.with_format("numpy")
     index = np.asarray(table["index"])
     if not np.array_equal(index, np.arange(len(index))):
         raise ValueError(f"dataset {source.root} is not stored in index order; cannot align the new columns")
-    state = np.stack(table[OBS_STATE]).astype(np.float32)
-    return state, np.asarray(table["episode_index"]), np.asarray(table["frame_index"])
+    values = np.stack(table[key]).astype(np.float32)
+    return values, np.asarray(table["episode_index"]), np.asarray(table["frame_index"])
 
 
 def _kept_names(names, keep: np.ndarray):

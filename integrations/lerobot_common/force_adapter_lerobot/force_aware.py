@@ -32,6 +32,7 @@ from safetensors.torch import load_file
 from torch import Tensor
 
 from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
+from force_adapter.force_history import ForceHistory
 from force_adapter.force_input import get_force
 
 from .weights import FORCE_CONFIG_FILE, checkpoint_file, hub_kwargs, load_strict
@@ -148,6 +149,8 @@ class ForceAwarePolicy:
 
     force_adapter_config: ForceAdapterConfig
     force_base_class: type  # the class that was wrapped
+    force_readings: ForceHistory  # with a force history: the last K readings at inference
+    _step_window: Tensor | None = None  # this control step's window, while select_action runs
     config_class_of_wrapped: ClassVar[type]
     saved_as_registered: ClassVar[tuple[type, ...]] = ()
 
@@ -158,9 +161,47 @@ class ForceAwarePolicy:
         )
 
     def _force(self, batch: dict[str, Tensor]) -> Tensor:
+        """The force the model gets: [b, f], or with a force history [b, K, f]: a training batch's window,
+        else the policy's own (this control step's reading pushed into it)."""
+        cfg = self.force_adapter_config
+        if cfg.force_history == 1:
+            return self._batch_force(batch, cfg.force_key)
+        if cfg.force_history_key in batch:
+            return self._batch_force(batch, cfg.force_history_key, cfg.force_history)
+        if self.training:
+            raise KeyError(
+                f"force_history={cfg.force_history} trains on batch[{cfg.force_history_key!r}] (the last readings), "
+                f"which this batch lacks (keys {sorted(batch)}); add it with force-adapter-force-windows --history "
+                f"{cfg.force_history}"
+            )
+        if self._step_window is not None:  # select_action pushed this step's reading
+            return self._step_window
+        return self.force_readings.push(self._batch_force(batch, cfg.force_key))
+
+    def _batch_force(self, batch: dict[str, Tensor], key: str, steps: int | None = None) -> Tensor:
+        """``batch[key]`` checked: [b, f], or [b, steps, f] for a window of readings."""
         cfg = self.force_adapter_config
         device = next(self.parameters()).device
-        return get_force(batch, cfg.force_key, cfg.force_dim, batch[OBS_LANGUAGE_TOKENS].shape[0], device)
+        return get_force(batch, key, cfg.force_dim, batch[OBS_LANGUAGE_TOKENS].shape[0], device, steps)
+
+    def select_action(self, batch: dict[str, Tensor], *args, **kwargs) -> Tensor:
+        """The base's next action; with a force history this control step's reading joins the policy's
+        window first (once, whether or not the step computes a new chunk)."""
+        cfg = self.force_adapter_config
+        if cfg.force_history == 1 or cfg.force_history_key in batch:
+            return super().select_action(batch, *args, **kwargs)
+        self._step_window = self.force_readings.push(self._batch_force(batch, cfg.force_key))
+        try:
+            return super().select_action(batch, *args, **kwargs)
+        finally:
+            self._step_window = None
+
+    def reset(self) -> None:
+        """The base's reset, and a force history's readings forgotten (a new episode)."""
+        super().reset()
+        readings = self.__dict__.get("force_readings")  # absent while a registered type's base constructor runs
+        if readings is not None:
+            readings.reset()
 
     def _model_force(self, batch: dict[str, Tensor]) -> contextlib.AbstractContextManager:
         """The model's force for one call, when the model takes it (FVLMoE, a force token; ``state_concat``
@@ -170,18 +211,39 @@ class ForceAwarePolicy:
         return self.model.force_input(self._force(batch))
 
     def forward(self, batch: dict[str, Tensor], *args, **kwargs) -> tuple[Tensor, dict]:
-        """The base policy's training loss, plus FVLMoE's router losses when they are weighted."""
+        """The base policy's training loss, plus the adapter's weighted losses (router, future force),
+        each also logged in ``info``."""
         with self._model_force(batch):
             loss, info = super().forward(batch, *args, **kwargs)
-        cfg = self.force_adapter_config
-        if cfg.fusion in ("fvlmoe", "moe_before_vlm") and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
-            out = self.model.last_adapter_output
-            loss = loss + out.aux_loss
+        added, terms = self._adapter_losses(batch, per_sample=loss.ndim > 0)
+        if terms:
+            loss = loss + added
             info["action_loss"] = info["loss"]
             info["loss"] = loss.mean().item()
-            info["force_adapter/load_balance_loss"] = out.load_balance_loss.item()
-            info["force_adapter/router_z_loss"] = out.router_z_loss.item()
+            info.update(terms)
         return loss, info
+
+    def _adapter_losses(self, batch: dict[str, Tensor], per_sample: bool) -> tuple[Tensor | float, dict[str, float]]:
+        """The adapter's weighted losses to add (per sample [b] if ``per_sample``) and their logged values."""
+        cfg = self.force_adapter_config
+        added, terms = 0.0, {}
+        if cfg.fusion in ("fvlmoe", "moe_before_vlm") and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
+            out = self.model.last_adapter_output
+            added = added + out.aux_loss
+            terms["force_adapter/load_balance_loss"] = out.load_balance_loss.item()
+            terms["force_adapter/router_z_loss"] = out.router_z_loss.item()
+        if cfg.future_force_coef > 0:
+            if cfg.future_force_key not in batch:
+                raise KeyError(
+                    f"future_force_coef > 0 trains a head against batch[{cfg.future_force_key!r}] (the next H readings), "
+                    f"which this batch lacks (keys {sorted(batch)}); add it with force-adapter-force-windows --future H"
+                )
+            target = self._batch_force(batch, cfg.future_force_key, cfg.horizon)
+            predicted = self.model.last_adapter_output.future_force
+            error = (predicted.float() - target.float()).pow(2).mean(dim=(1, 2))  # [b]
+            added = added + cfg.future_force_coef * (error if per_sample else error.mean())
+            terms["force_adapter/future_force_loss"] = error.mean().item()
+        return added, terms
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:

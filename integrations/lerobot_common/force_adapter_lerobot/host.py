@@ -15,6 +15,7 @@ from lerobot.utils.constants import OBS_STATE
 from torch import nn
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
+from force_adapter.force_history import ForceHistory
 
 from .force_aware import ADAPTER_ATTR, ForceAwareModel, ForceAwarePolicy
 from .training_rng import RNG_ATTR
@@ -79,6 +80,8 @@ class LeRobotHost:
             model.__class__ = force_aware_class(type(model), self.model_mixin)
             self.prepare_model(model)
         policy.force_adapter_config = config
+        if config.force_history > 1:
+            policy.force_readings = ForceHistory(config.force_history)
         policy.__class__ = force_aware_class(type(policy), self.policy_mixin)
 
     def adapter_config(self, policy: nn.Module) -> ForceAdapterConfig:
@@ -106,6 +109,7 @@ class LeRobotHost:
                 model.__dict__.pop(attribute, None)
             model.__class__ = model.force_base_class
         del policy.force_adapter_config
+        policy.__dict__.pop("force_readings", None)
         policy.__class__ = policy.force_base_class
 
 

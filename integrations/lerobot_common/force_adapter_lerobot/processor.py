@@ -149,6 +149,27 @@ def force_shape_step(config: Any, dataset_stats: dict[str, dict[str, Any]] | Non
     )  # fmt: skip
 
 
+def force_window_stats(config: Any, dataset_stats: dict[str, dict[str, Any]] | None) -> dict | None:
+    """``dataset_stats`` with each force window (history, future) given the force's own statistics, per
+    axis, at every reading: a reading is then normalized alike in a training window and in the window
+    the policy keeps at inference, wherever it sits."""
+    windows = config.force_windows()
+    if dataset_stats is None or not windows:
+        return dataset_stats
+    key, dim = config.force_adapter.force_key, config.force_adapter.force_dim
+    if key not in dataset_stats:
+        raise KeyError(
+            f"dataset statistics have no entry for the force key {key!r}; they cover {sorted(dataset_stats)}"
+        )
+    stats = dict(dataset_stats)
+    for window, steps in windows.items():
+        stats[window] = {
+            name: torch.as_tensor(value).expand(steps, dim).clone() if torch.as_tensor(value).numel() == dim else value
+            for name, value in dataset_stats[key].items()
+        }
+    return stats
+
+
 def prompt_tokenizer(config: Any, padding: str = "max_length") -> TokenizerProcessorStep:
     """The prompt's tokenizer step, with the config's ``tokenizer`` (a hub id or a local folder)."""
     return TokenizerProcessorStep(

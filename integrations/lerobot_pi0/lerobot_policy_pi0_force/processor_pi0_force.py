@@ -19,7 +19,12 @@ from lerobot.processor import (
     make_policy_processor_pipelines,
 )
 
-from force_adapter_lerobot.processor import force_shape_step, prompt_tokenizer, relative_action_steps
+from force_adapter_lerobot.processor import (
+    force_shape_step,
+    force_window_stats,
+    prompt_tokenizer,
+    relative_action_steps,
+)
 
 from .configuration_pi0_force import PI0ForceConfig
 
@@ -33,6 +38,7 @@ def make_pi0_force_pre_post_processors(
 ]:
     """pi0's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force = force_shape_step(config, dataset_stats)
+    dataset_stats = force_window_stats(config, dataset_stats)
     steps = make_default_policy_processor_steps(config, dataset_stats)
     relative, absolute = relative_action_steps(config)
     # pi0's pipeline (LeRobot's make_pi0_pre_post_processors), with the tokenizer taken from the config.

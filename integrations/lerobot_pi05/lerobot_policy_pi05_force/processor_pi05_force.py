@@ -23,6 +23,7 @@ from lerobot.processor import (
 from force_adapter_lerobot.processor import (
     ForceIntoStateProcessorStep,
     force_shape_step,
+    force_window_stats,
     prompt_tokenizer,
     relative_action_steps,
 )
@@ -39,6 +40,7 @@ def make_pi05_force_pre_post_processors(
 ]:
     """pi05's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force = force_shape_step(config, dataset_stats)
+    dataset_stats = force_window_stats(config, dataset_stats)
     steps = make_default_policy_processor_steps(config, dataset_stats)
     relative, absolute = relative_action_steps(config)
     into_state = (

@@ -80,13 +80,13 @@ class ForceAwareSmolVLAPolicy(ForceAwarePolicy, SmolVLAPolicy):
     config_class_of_wrapped = SmolVLAForceConfig
     saved_as_registered = (SmolVLAPolicy, SizedSmolVLAPolicy)
 
-    def _force(self, batch: dict[str, Tensor]) -> Tensor:
-        """The force [b, f]; a training batch's [b, 1, f] (one observation step) loses its time axis."""
-        key = self.force_adapter_config.force_key
+    def _batch_force(self, batch: dict[str, Tensor], key: str, steps: int | None = None) -> Tensor:
+        """As every host's, but a training batch's one observation step ([b, 1, f], [b, 1, K, f]) loses
+        its time axis."""
         force = batch.get(key)
-        if isinstance(force, Tensor) and force.ndim == 3 and force.shape[1] == 1:
+        if isinstance(force, Tensor) and force.ndim == (3 if steps is None else 4) and force.shape[1] == 1:
             batch = {**batch, key: force[:, 0]}
-        return super()._force(batch)
+        return super()._batch_force(batch, key, steps)
 
     def prepare_state(self, batch: dict[str, Tensor]) -> Tensor:
         if self.force_adapter_config.fusion != "state_concat":

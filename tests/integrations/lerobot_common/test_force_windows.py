@@ -1,0 +1,68 @@
+"""``force-adapter-force-windows``: each frame gets its last K and next H readings, clamped to its episode."""
+
+import hashlib
+
+import numpy as np
+import pytest
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from offline_assets import FRAMES, make_force_dataset
+
+from force_adapter_lerobot.force_windows import main
+
+
+def digest(root) -> dict:
+    return {
+        p.relative_to(root): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()
+    }
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    root = tmp_path_factory.mktemp("windows") / "force"
+    make_force_dataset(root, episodes=2)
+    return root
+
+
+def test_the_windows_hold_the_neighbouring_readings_of_the_same_episode(source, tmp_path, capsys):
+    before = digest(source)
+    assert (
+        main(["--input-root", str(source), "--output-root", str(tmp_path / "out"), "--history", "3", "--future", "4"])
+        == 0
+    )
+    assert digest(source) == before
+    assert "observation.force_history (3, 6), observation.force_future (4, 6)" in capsys.readouterr().out
+    result = LeRobotDataset("local/out", root=tmp_path / "out")
+    table = result.hf_dataset.with_format("numpy")
+    force = np.stack(table["observation.force"])
+    history, future = np.stack(table["observation.force_history"]), np.stack(table["observation.force_future"])
+    for row in range(len(force)):
+        start = (row // FRAMES) * FRAMES  # the episode's first frame
+        end = start + FRAMES - 1
+        past = [max(start, row - k) for k in (2, 1, 0)]
+        ahead = [min(end, row + k) for k in (1, 2, 3, 4)]
+        np.testing.assert_array_equal(history[row], force[past])
+        np.testing.assert_array_equal(future[row], force[ahead])
+    stats, own = result.meta.stats["observation.force_history"], result.meta.stats["observation.force"]
+    np.testing.assert_allclose(stats["mean"], np.broadcast_to(own["mean"], (3, 6)))  # each reading as the force
+    np.testing.assert_allclose(
+        result.meta.stats["observation.force_future"]["std"], np.broadcast_to(own["std"], (4, 6))
+    )
+    assert result.meta.total_episodes == 2 and len(result) == 2 * FRAMES
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--history", "1"], "ask for a window: --history K > 1 and/or --future H > 0, got 1 and 0"),
+        (["--history", "2", "--input-root", "{tmp}/none"], "does not exist"),
+        (["--future", "2", "--output-root", "{source}/sub"], "is inside --input-root"),
+    ],
+)
+def test_bad_requests_write_nothing_and_say_why(source, tmp_path, capsys, args, message):
+    given = {"--input-root": str(source), "--output-root": str(tmp_path / "out")}
+    args = [a.replace("{tmp}", str(tmp_path)).replace("{source}", str(source)) for a in args]
+    for flag, value in given.items():
+        if flag not in args:
+            args += [flag, value]
+    assert main(args) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "out").exists()
