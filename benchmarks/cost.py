@@ -12,7 +12,8 @@ Prints one JSON document for ``--host`` (default pi0):
   on the CPU (SmolVLA: its 16 kept layers at a quarter of its widths, 2 cameras at 256 px): median wall-clock of one action chunk and one training step, wrapped / base (runs
   interleaved in one process), and the peak resident memory of a process per variant.
 - ``full_size.other_fusions``: the same figures for the ablations' force tokens
-  (``linear_before_vlm``, ``moe_before_vlm``, ``concat_after_vlm``), over the base's.
+  (``linear_before_vlm``, ``moe_before_vlm``, ``concat_after_vlm``) and for FVLMoE with a history of
+  4 readings and with the future-force head, over the base's.
 - ``cuda_bf16``: on a GPU only, full size in bf16 with random weights: ms per action chunk.
 
     python benchmarks/cost.py [--host pi0|pi05|smolvla] [--repeats 5] [--threads 1] [--skip-medium]
@@ -214,7 +215,9 @@ def full_size(host: Host) -> dict:
         release_config = replace(wrapped.force_adapter_config, horizon=prefix_tokens + 1)
         release_once = flops(lambda: FVLMoE(release_config)(*seen["args"]))
         unwrap_policy(wrapped)
-        others = {fusion: fusion_cost(host, base, batch, fusion, base_chunk, base_train) for fusion in OTHER_FUSIONS}
+        others = {
+            name: variant_cost(host, base, batch, options, base_chunk, base_train) for name, options in VARIANTS.items()
+        }
     return {
         "config": f"{host.full_config}, {host.full_device} device",
         "prefix_tokens": prefix_tokens,
@@ -243,12 +246,23 @@ def full_size(host: Host) -> dict:
     }
 
 
-OTHER_FUSIONS = FORCE_TOKEN_FUSIONS  # state_concat: the same FLOPs as the base (the padded state is as wide)
+# The other adapters, as ForceAdapterConfig options (state_concat: the same FLOPs as the base, as the
+# padded state is as wide).
+VARIANTS = {fusion: {"fusion": fusion} for fusion in FORCE_TOKEN_FUSIONS} | {
+    "fvlmoe_history_4": {"force_history": 4},
+    "fvlmoe_future_force": {"future_force_coef": 0.1},
+}
 
 
-def fusion_cost(host: Host, base: PreTrainedPolicy, batch: dict, fusion: str, base_chunk: int, base_train: int) -> dict:
-    """``fusion``'s parameters and FLOPs over the base's (``base`` is wrapped, measured and unwrapped)."""
-    wrapped = wrap_policy(base, ForceAdapterConfig(fusion=fusion))
+def variant_cost(
+    host: Host, base: PreTrainedPolicy, batch: dict, options: dict, base_chunk: int, base_train: int
+) -> dict:
+    """An adapter's parameters and FLOPs over the base's (``base`` is wrapped, measured and unwrapped)."""
+    config = ForceAdapterConfig(**options)
+    if config.force_history > 1:  # the model then takes the window [b, K, 6]
+        window = batch["observation.force"][:, None].expand(-1, config.force_history, -1)
+        batch = {**batch, "observation.force": window}
+    wrapped = wrap_policy(base, config)
     try:
         module = getattr(wrapped.model, "force_adapter", None)
         chunk, train = chunk_and_train_flops(host, wrapped, batch)

@@ -23,6 +23,10 @@ class Layout:
     def dataset(self, task: str) -> Path:
         return self.output / "data" / task
 
+    def windowed_dataset(self, task: str, name: str) -> Path:
+        """The task's dataset with the force windows the compared policy ``name`` trains on."""
+        return self.output / "data" / f"{task}__{name}"
+
     def force_traces(self, task: str) -> Path:
         return self.output / "data" / f"{task}_force_traces.npy"
 
@@ -69,16 +73,29 @@ def tokenizer_argv(plan: Plan, layout: Layout) -> list[str]:
     return [str(BIN / "force-adapter-build-tokenizer"), *datasets, *extra, "--output", str(layout.tokenizer)]
 
 
+def windows_argv(plan: Plan, layout: Layout, task: str, name: str) -> list[str]:
+    """``force-adapter-force-windows``: the recorded dataset with the windows policy ``name`` trains on."""
+    history, future = plan.force_windows(name)
+    return [
+        str(BIN / "force-adapter-force-windows"), "--input-root", str(layout.dataset(task)),
+        "--input-repo-id", f"local/forcesim_{task}", "--output-root", str(layout.windowed_dataset(task, name)),
+        "--history", str(history), "--future", str(future),
+    ]  # fmt: skip
+
+
 def train_argv(plan: Plan, layout: Layout, task: str, fusion: str, device: str) -> list[str]:
-    """A fresh ``lerobot-train`` of one fusion on one task's recorded dataset."""
+    """A fresh ``lerobot-train`` of one compared policy on one task's recorded dataset (with its windows)."""
+    adapter = {f"force_adapter.{key}": value for key, value in plan.adapter_options(fusion).items()}
     policy = {
-        "type": plan.policy_type, "force_adapter.fusion": fusion, "tokenizer": str(layout.tokenizer),
+        "type": plan.policy_type, **adapter, "tokenizer": str(layout.tokenizer),
         "device": device, "push_to_hub": "false", **plan.train.policy,
     }  # fmt: skip
+    windowed = plan.force_windows(fusion) != (1, 0)
+    root = layout.windowed_dataset(task, fusion) if windowed else layout.dataset(task)
     return [
         str(BIN / "lerobot-train"),
         *(f"--policy.{key}={_cli_value(value)}" for key, value in policy.items()),
-        f"--dataset.repo_id=local/forcesim_{task}", f"--dataset.root={layout.dataset(task)}",
+        f"--dataset.repo_id=local/forcesim_{task}", f"--dataset.root={root}",
         "--dataset.video_backend=pyav", f"--batch_size={plan.train.batch_size}", f"--steps={plan.train.steps}",
         f"--save_freq={plan.train.save_freq}", f"--log_freq={plan.train.log_freq}", f"--seed={plan.train.seed}",
         "--num_workers=0", "--wandb.enable=false", f"--output_dir={layout.train_dir(task, fusion)}",

@@ -2,6 +2,8 @@
 
     record/<task>                    forcesim-record, then the episodes' force traces (.npy) for replay
     tokenizer                        force-adapter-build-tokenizer over the recorded tasks
+    windows/<task>/<fusion>          force-adapter-force-windows, for a policy with a force history or
+                                     a future-force head (its output appears whole or not at all)
     train/<task>/<fusion>            lerobot-train, or lerobot-train --resume=true from its last checkpoint
     eval/<task>/<fusion>/<condition> lerobot-eval, then the cell's result file
 
@@ -74,10 +76,17 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
     # prefers (in list order) to the next task's trainings: a task's comparison lands early.
     for task in plan.tasks:
         for fusion in (f for f in plan.fusions if (task, f) in trains):
+            needs = (f"record/{task}", "tokenizer")
+            if plan.force_windows(fusion) != (1, 0):
+                windows = f"windows/{task}/{fusion}"
+                work = lambda t=task, f=fusion: _windows(plan, layout, runner, t, f)
+                stages.append(Stage(windows, work if (task, fusion) in untrained and not _finished(layout, windows)
+                                    else None, needs=(f"record/{task}",)))  # fmt: skip
+                needs += (windows,)
             work = None
             if (task, fusion) in untrained:
                 work = lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)
-            stages.append(Stage(f"train/{task}/{fusion}", work, needs=(f"record/{task}", "tokenizer")))
+            stages.append(Stage(f"train/{task}/{fusion}", work, needs=needs))
         mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
         stages += sorted(mine, key=lambda stage: not stage.name.endswith(f"/{NOMINAL}"))  # stable: plan order
     return stages
@@ -115,6 +124,14 @@ def write_force_traces(dataset_root: Path, path: Path) -> int:
     padded = np.stack([np.concatenate([t, np.repeat(t[-1:], length - len(t), axis=0)]) for t in traces])
     np.save(path, padded.astype(np.float32))
     return len(traces)
+
+
+def _windows(plan: Plan, layout: Layout, runner: ProcessRunner, task: str, fusion: str) -> None:
+    stage = f"windows/{task}/{fusion}"
+    start = time.perf_counter()
+    if not layout.windowed_dataset(task, fusion).exists():  # else written whole before its marker was
+        runner.run(commands.windows_argv(plan, layout, task, fusion), layout.log(stage))
+    _mark(layout, stage, wall_s=time.perf_counter() - start, windows=list(plan.force_windows(fusion)))
 
 
 def _tokenizer(plan: Plan, layout: Layout, runner: ProcessRunner) -> None:

@@ -1,9 +1,11 @@
 """The plan: what one benchmark run records, trains and evaluates, read from a TOML file.
 
-A plan names the tasks, the fusions to compare (``--policy.force_adapter.fusion``), the image
-size, how many expert episodes to record, the training (steps, batch, the policy's size and
-optimizer fields as ``--policy.<name>``) and the evaluation (episodes, seeds, which extra
-conditions). Every key is checked: an unknown key, task, variant or fusion is an error naming it.
+A plan names the tasks, the policies to compare (``fusions``: each a ``--policy.force_adapter.fusion``
+or a named ``[variants.<name>]`` table: a fusion with more ``--policy.force_adapter.*`` options, such
+as a force history), the image size, how many expert episodes to record, the training (steps, batch,
+the policy's size and optimizer fields as ``--policy.<name>``) and the evaluation (episodes, seeds,
+which extra conditions). Every key is checked: an unknown key, task, variant or fusion is an error
+naming it.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Any
 from lerobot_env_forcesim.sensor import SensorModel
 from lerobot_env_forcesim.tasks import TASKS
 
+from force_adapter import ConfigError, ForceAdapterConfig
 from force_adapter.config import FUSIONS
 
 READS_FORCE = tuple(f for f in FUSIONS if f != "none")
@@ -52,10 +55,19 @@ class EvalPlan:
 
 
 @dataclass(frozen=True)
+class Variant:
+    """A compared policy beyond a bare fusion: the fusion and more ``ForceAdapterConfig`` options."""
+
+    fusion: str
+    force_adapter: dict[str, Any] = field(default_factory=dict)  # --policy.force_adapter.<name>=<value>
+
+
+@dataclass(frozen=True)
 class Plan:
     name: str
     tasks: tuple[str, ...]
-    fusions: tuple[str, ...]
+    fusions: tuple[str, ...]  # fusion names, or names of `variants`
+    variants: dict[str, Variant] = field(default_factory=dict)
     policy_type: str = "pi0_force"
     image_size: int = 64
     record: RecordPlan = field(default_factory=RecordPlan)
@@ -68,10 +80,25 @@ class Plan:
         """A fingerprint of what the plan computes (the TOML's content), to refuse mixing plans in one folder."""
         return hashlib.sha256(repr(self).encode()).hexdigest()[:16]
 
+    def fusion_of(self, name: str) -> str:
+        """The ``--policy.force_adapter.fusion`` of a compared policy (a fusion, or a variant's)."""
+        return self.variants[name].fusion if name in self.variants else name
+
+    def adapter_options(self, name: str) -> dict[str, Any]:
+        """Every ``--policy.force_adapter.<name>`` of a compared policy, its fusion included."""
+        extra = self.variants[name].force_adapter if name in self.variants else {}
+        return {"fusion": self.fusion_of(name), **extra}
+
+    def force_windows(self, name: str) -> tuple[int, int]:
+        """(history, future) readings the policy trains on (``force-adapter-force-windows``); (1, 0): none."""
+        options = self.adapter_options(name)
+        future = self.train.policy.get("chunk_size", 50) if options.get("future_force_coef", 0) > 0 else 0
+        return options.get("force_history", 1), future
+
     def conditions(self, task: str, fusion: str) -> list[str]:
         """The evaluation conditions of one trained policy."""
         conditions = [NOMINAL]
-        if self.eval.sensitivity and fusion in READS_FORCE:
+        if self.eval.sensitivity and self.fusion_of(fusion) in READS_FORCE:
             conditions += [FORCE_ZERO, FORCE_REPLAY]
         if self.eval.generalization:
             conditions += [VARIANT_PREFIX + v for v in TASKS[task].variants() if v != "default"]
@@ -115,10 +142,12 @@ def parse_plan(text: str) -> Plan:
         if key not in data:
             raise ValueError(f"plan: missing key {key!r}")
     parts = {name: _section(name, cls, data.get(name, {})) for name, cls in sections.items()}
+    variants = _typed("variants", data.get("variants", {}), dict)
     plan = Plan(
         name=_typed("name", data["name"], str),
         tasks=tuple(_typed("tasks", data["tasks"], list)),
         fusions=tuple(_typed("fusions", data["fusions"], list)),
+        variants={name: _variant(name, table) for name, table in variants.items()},
         policy_type=_typed("policy_type", data.get("policy_type", "pi0_force"), str),
         image_size=_typed("image_size", data.get("image_size", 64), int),
         source=text,
@@ -137,6 +166,25 @@ def _section(name: str, cls: type, data: Any) -> Any:
             default = getattr(cls(), f.name)
             _typed(f"{name}.{f.name}", data[f.name], type(default))
     return cls(**data)
+
+
+def _variant(name: str, data: Any) -> Variant:
+    """A ``[variants.<name>]`` table, its options checked by building the adapter's config."""
+    if not isinstance(data, dict):
+        raise ValueError(f"plan: [variants.{name}] must be a table, got {data!r}")
+    _check_keys(f"[variants.{name}]", data, {f.name for f in fields(Variant)})
+    if "fusion" not in data:
+        raise ValueError(f"plan: [variants.{name}] must name its fusion")
+    if name in FUSIONS:
+        raise ValueError(f"plan: variant {name!r} has a fusion's name; name it after what it adds")
+    options = _typed(f"variants.{name}.force_adapter", data.get("force_adapter", {}), dict)
+    known = {f.name for f in fields(ForceAdapterConfig)} - {"fusion"}
+    _check_keys(f"[variants.{name}.force_adapter]", options, known)
+    try:
+        ForceAdapterConfig(fusion=data["fusion"], **options)
+    except ConfigError as error:
+        raise ValueError(f"plan: [variants.{name}]: {error}") from None
+    return Variant(fusion=data["fusion"], force_adapter=options)
 
 
 def _check_keys(where: str, data: dict, known: set[str]) -> None:
@@ -163,8 +211,10 @@ def _validate(plan: Plan) -> None:
     if not plan.fusions:
         raise ValueError("plan: fusions must name at least one fusion")
     for fusion in plan.fusions:
-        if fusion not in FUSIONS:
-            raise ValueError(f"plan: unknown fusion {fusion!r}; fusions: {list(FUSIONS)}")
+        if fusion not in FUSIONS and fusion not in plan.variants:
+            raise ValueError(
+                f"plan: unknown fusion {fusion!r}; fusions: {list(FUSIONS)}, variants: {sorted(plan.variants)}"
+            )
     if len(set(plan.tasks)) < len(plan.tasks) or len(set(plan.fusions)) < len(plan.fusions):
         raise ValueError(f"plan: tasks {list(plan.tasks)} and fusions {list(plan.fusions)} must not repeat")
     positive = {

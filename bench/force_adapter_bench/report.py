@@ -20,6 +20,7 @@ FUSION_NAMES = {
     "none": "pi0 (no force)", "state_concat": "pi0 + force in state", "fvlmoe": "pi0 + FVLMoE (ForceVLA)",
     "linear_before_vlm": "force token before the VLM", "moe_before_vlm": "MoE force token before the VLM",
     "concat_after_vlm": "force token after the VLM (no FVLMoE)",
+    "fvlmoe_history": "FVLMoE + force history", "fvlmoe_future_force": "FVLMoE + future-force prediction",
 }  # fmt: skip
 MEASURES = {
     "insertion_depth_mm": "insertion depth (mm)", "max_stroke_fraction": "stroke fraction",

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from force_adapter_bench.commands import Layout, eval_argv, record_argv, resume_argv, train_argv
+from force_adapter_bench.commands import Layout, eval_argv, record_argv, resume_argv, train_argv, windows_argv
 from force_adapter_bench.plan import parse_plan
 
 PLAN = parse_plan(
@@ -30,6 +30,22 @@ def test_training_differs_between_fusions_only_by_the_fusion_flag():
     assert f["policy.image_resolution"] == "[48,48]" and f["dataset.root"] == "/o/data/press_pump"
     assert f["dataset.video_backend"] == "pyav" and f["steps"] == "9" and f["batch_size"] == "2"
     assert f["output_dir"] == "/o/train/press_pump/fvlmoe"
+
+
+def test_a_variant_trains_with_its_options_on_its_windowed_dataset():
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["fvlmoe", "history"]\n[train.policy]\nchunk_size = 8\n'
+        '[variants.history]\nfusion = "fvlmoe"\nforce_adapter = {force_history = 3, future_force_coef = 0.1}\n'
+    )
+    f = flags(train_argv(plan, LAYOUT, "press_pump", "history", "cpu"))
+    assert f["policy.force_adapter.fusion"] == "fvlmoe" and f["policy.force_adapter.force_history"] == "3"
+    assert f["policy.force_adapter.future_force_coef"] == "0.1" and f["dataset.root"] == "/o/data/press_pump__history"
+    assert flags(train_argv(plan, LAYOUT, "press_pump", "fvlmoe", "cpu"))["dataset.root"] == "/o/data/press_pump"
+    windows = windows_argv(plan, LAYOUT, "press_pump", "history")
+    assert Path(windows[0]).name == "force-adapter-force-windows"
+    assert windows[1:] == ["--input-root", "/o/data/press_pump", "--input-repo-id", "local/forcesim_press_pump",
+                           "--output-root", "/o/data/press_pump__history", "--history", "3", "--future", "8"]  # fmt: skip
+    assert plan.conditions("press_pump", "history")[:3] == ["nominal", "force_zero", "force_replay"]
 
 
 def test_resume_points_at_the_last_checkpoint():

@@ -46,6 +46,23 @@ def test_when_every_training_is_finished_only_evaluations_and_replay_recordings_
     assert {"record/press_pump", "record/wipe_board"} <= set(left)  # the replayed force traces
 
 
+def test_a_variant_with_force_windows_trains_after_its_windows_stage(tmp_path):
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "history"]\n'
+        '[variants.history]\nfusion = "fvlmoe"\nforce_adapter = {force_history = 3}\n'
+    )
+    stages = {s.name: s for s in build_stages(plan, Layout(tmp_path / "o", tmp_path / "r"), ProcessRunner({}), "cpu")}
+    assert (
+        stages["windows/press_pump/history"].needs == ("record/press_pump",)
+        and stages["windows/press_pump/history"].has_work
+    )
+    assert "windows/press_pump/history" in stages["train/press_pump/history"].needs
+    assert (
+        "windows/press_pump/none" not in stages
+        and "windows/press_pump/none" not in stages["train/press_pump/none"].needs
+    )
+
+
 def test_a_folder_of_another_plan_is_refused(tmp_path):
     claim_folder(tmp_path, PLAN)
     claim_folder(tmp_path, PLAN)  # the same plan again: fine

@@ -25,7 +25,9 @@ def test_the_host_plans_run_one_task_without_and_with_the_adapter_on_each_new_ho
 
 def test_the_ablations_plan_compares_every_fusion_on_insert_plug_with_the_paper_plans_training():
     ablations, paper = load_plan("ablations"), load_plan("paper")
-    assert ablations.tasks == ("insert_plug",) and set(ablations.fusions) == set(FUSIONS)
+    assert ablations.tasks == ("insert_plug",) and set(FUSIONS) < set(ablations.fusions)
+    assert ablations.adapter_options("fvlmoe_history") == {"fusion": "fvlmoe", "force_history": 4}
+    assert ablations.force_windows("fvlmoe_future_force") == (1, ablations.train.policy["chunk_size"])
     assert (ablations.train, ablations.record, ablations.image_size) == (paper.train, paper.record, paper.image_size)
     assert ablations.eval.episodes >= 50 and ablations.eval.sensitivity
 
@@ -51,6 +53,14 @@ def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_general
         (MINIMAL + "[train.policy]\ndevice = 'cuda'\n", "must not set 'device'"),
         ('name = "t"\ntasks = ["press_pump"]\n', "missing key 'fusions'"),
         (MINIMAL + "[eval]\nnoisy_sensor = {force_nois = 1.0}\n", "eval.noisy_sensor has unknown key 'force_nois'"),
+        (MINIMAL + "[variants.h]\nforce_adapter = {force_history = 3}\n", r"\[variants.h\] must name its fusion"),
+        (MINIMAL + '[variants.h]\nfusion = "fvlmoe"\nforce_adapter = {history = 3}\n', r"unknown keys \['history'\]"),
+        (
+            MINIMAL + '[variants.h]\nfusion = "none"\nforce_adapter = {force_history = 3}\n',
+            "force_history is an option of FVLMoE",
+        ),
+        (MINIMAL + '[variants.fvlmoe]\nfusion = "fvlmoe"\n', "variant 'fvlmoe' has a fusion's name"),
+        ('name = "t"\ntasks = ["press_pump"]\nfusions = ["h"]\n', r"unknown fusion 'h'; fusions: .*variants: \[\]"),
     ],
 )
 def test_bad_plans_are_refused_naming_the_field(text, message):
