@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import torch
 from lerobot.policies.pi_gemma import PaliGemmaForConditionalGenerationWithPiGemma, PiGemmaForCausalLM
 from torch import nn
 from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
@@ -139,6 +140,16 @@ def build_backbone(backbone: nn.Module, config: PaliGemmaSizes, expert_adarms: b
     backbone.gemma_expert.model.embed_tokens = None
     backbone.to_bfloat16_for_selected_params(config.dtype)
     backbone._set_requires_grad()
+
+
+def finish_model(model: nn.Module, config) -> None:
+    """What pi0's and pi05's model constructors do once their modules exist: gradient checkpointing
+    off, and ``torch.compile`` of ``forward`` and ``sample_actions`` when ``config.compile_model``."""
+    model.gradient_checkpointing_enabled = False
+    if config.compile_model:
+        torch.set_float32_matmul_precision("high")
+        model.sample_actions = torch.compile(model.sample_actions, mode=config.compile_mode)
+        model.forward = torch.compile(model.forward, mode=config.compile_mode)
 
 
 def _gemma_kwargs(config: PaliGemmaSizes, width: int, mlp_dim: int) -> dict:

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PaliGemmaWithExpertModel, PI0Policy, PI0Pytorch
 from torch import nn
 
-from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone
+from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone, finish_model
 from force_adapter_lerobot.sized import SizedPolicyMixin
 
 
@@ -46,11 +45,7 @@ class SizedPI0Pytorch(PI0Pytorch):
         self.state_proj = nn.Linear(config.max_state_dim, config.expert_width)
         self.action_time_mlp_in = nn.Linear(2 * config.expert_width, config.expert_width)
         self.action_time_mlp_out = nn.Linear(config.expert_width, config.expert_width)
-        self.gradient_checkpointing_enabled = False
-        if config.compile_model:
-            torch.set_float32_matmul_precision("high")
-            self.sample_actions = torch.compile(self.sample_actions, mode=config.compile_mode)
-            self.forward = torch.compile(self.forward, mode=config.compile_mode)
+        finish_model(self, config)
 
 
 class SizedPI0Policy(SizedPolicyMixin, PI0Policy):

@@ -9,14 +9,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pi05.configuration_pi05 import PI05Config
 from lerobot.policies.pi05.modeling_pi05 import PaliGemmaWithExpertModel, PI05Policy, PI05Pytorch
 from torch import nn
 
 from force_adapter import ConfigError
-from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone
+from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone, finish_model
 from force_adapter_lerobot.sized import SizedPolicyMixin
 
 
@@ -51,11 +50,7 @@ class SizedPI05Pytorch(PI05Pytorch):
         self.action_out_proj = nn.Linear(config.expert_width, config.max_action_dim)
         self.time_mlp_in = nn.Linear(config.expert_width, config.expert_width)
         self.time_mlp_out = nn.Linear(config.expert_width, config.expert_width)
-        self.gradient_checkpointing_enabled = False
-        if config.compile_model:
-            torch.set_float32_matmul_precision("high")
-            self.sample_actions = torch.compile(self.sample_actions, mode=config.compile_mode)
-            self.forward = torch.compile(self.forward, mode=config.compile_mode)
+        finish_model(self, config)
 
 
 class SizedPI05Policy(SizedPolicyMixin, PI05Policy):
