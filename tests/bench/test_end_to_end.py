@@ -97,12 +97,14 @@ def test_a_tiny_plan_runs_end_to_end_and_resumes_without_recomputing(tiny_run):
     assert "to run" not in bench("stages", "tiny.toml", "--output", "out", cwd=tmp_path)
 
 
-def test_the_router_command_profiles_a_trained_fvlmoe_checkpoint_and_refuses_others(tiny_run):
+def test_the_router_command_profiles_a_trained_fvlmoe_checkpoint_and_refuses_others(tiny_run, capsys):
+    from force_adapter_bench.cli import main
+
     folder = tiny_run[0]
     checkpoint = folder / "out" / "train" / "press_pump" / "fvlmoe" / "checkpoints" / "last" / "pretrained_model"
-    out = bench("router", str(checkpoint), "--task", "press_pump", "--episodes", "2", "--bins", "10",
-                "--output", "router", cwd=folder)  # fmt: skip
-    assert "episodes succeeded" in out
+    args = ["router", str(checkpoint), "--task", "press_pump", "--episodes", "2", "--bins", "10"]
+    assert main([*args, "--output", str(folder / "router")]) == 0  # in this process: no second start-up
+    assert "episodes succeeded" in capsys.readouterr().out
     rows = list(csv.DictReader((folder / "router" / "router_press_pump.csv").open()))
     assert len(rows) == 10 and all(row["episodes"] == "2" for row in rows)  # every episode reaches every bin
     for row in rows:
@@ -113,15 +115,16 @@ def test_the_router_command_profiles_a_trained_fvlmoe_checkpoint_and_refuses_oth
     assert summary["seeds"] == [100_000, 100_001] and (folder / "router" / "router_press_pump.png").stat().st_size
 
     none = checkpoint.parents[3] / "none" / "checkpoints" / "last" / "pretrained_model"
-    done = subprocess.run([str(BIN / "force-adapter-bench"), "router", str(none), "--task", "press_pump"], cwd=folder,
-                          capture_output=True, text=True, check=False)  # fmt: skip
-    assert done.returncode == 2 and "is not an fvlmoe policy (fusion: none)" in done.stderr
+    assert main(["router", str(none), "--task", "press_pump"]) == 2
+    assert "is not an fvlmoe policy (fusion: none)" in capsys.readouterr().err
 
 
-def test_a_results_folder_of_another_plan_is_refused(tmp_path):
+def test_a_results_folder_of_another_plan_is_refused(tmp_path, capsys):
+    from force_adapter_bench.cli import main  # in this process: the command's own code, without its start-up
+
     (tmp_path / "tiny.toml").write_text(TINY)
     (tmp_path / "other.toml").write_text(TINY.replace('"none", ', ""))
-    bench("stages", "tiny.toml", "--output", "out", cwd=tmp_path)
-    done = subprocess.run([str(BIN / "force-adapter-bench"), "stages", "other.toml", "--output", "out"], cwd=tmp_path,
-                          capture_output=True, text=True, check=False)  # fmt: skip
-    assert done.returncode == 2 and "holds the results of a different plan" in done.stderr
+    out = tmp_path / "out"
+    assert main(["stages", str(tmp_path / "tiny.toml"), "--output", str(out)]) == 0
+    assert main(["stages", str(tmp_path / "other.toml"), "--output", str(out)]) == 2
+    assert "holds the results of a different plan" in capsys.readouterr().err
