@@ -2,11 +2,12 @@
 
 import pytest
 import torch
-from lerobot.configs.types import NormalizationMode
+from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from offline_assets import install_tokenizer
 from test_modeling_pi0_force import force_config
 
+from force_adapter import ForceAdapterConfig
 from force_adapter_lerobot.processor import ForceShapeProcessorStep
 
 FORCE = torch.tensor([[1.0, -2.0, 3.0, 0.5, 0.0, -1.0]])
@@ -115,3 +116,33 @@ def test_the_pipeline_saves_the_policys_state_size():
     pre, _ = make_pi0_force_pre_post_processors(force_config(), STATS)
     step = next(s for s in pre.steps if isinstance(s, ForceShapeProcessorStep))
     assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5, "time_steps": None}
+
+
+def window_config(**adapter):
+    """A tiny pi0_force with the dataset's force windows among its features (typed as LeRobot types them)."""
+    config = force_config(force_adapter=ForceAdapterConfig(**adapter))
+    chunk = config.chunk_size
+    config.input_features["observation.force_history"] = PolicyFeature(FeatureType.STATE, (3, 6))
+    config.input_features["observation.force_future"] = PolicyFeature(FeatureType.STATE, (chunk, 6))
+    return config
+
+
+def test_force_windows_are_normalized_reading_by_reading_with_the_forces_statistics():
+    config = window_config(force_history=3, future_force_coef=0.1)
+    pre, _ = make_pi0_force_pre_post_processors(config, STATS)  # the dataset has no statistics of its own for them
+    history, future = FORCE.repeat(3, 1)[None], FORCE.repeat(config.chunk_size, 1)[None]
+    batch = pre({"observation.force": FORCE.clone(), "observation.state": torch.zeros(1, 5), "task": ["press"],
+                 "observation.force_history": history, "observation.force_future": future})  # fmt: skip
+    expected = (FORCE - STATS["observation.force"]["mean"]) / 2.0
+    torch.testing.assert_close(batch["observation.force_history"], expected.expand(1, 3, 6), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(batch["observation.force_future"][0, -1], expected[0], rtol=1e-5, atol=1e-6)
+    assert config.input_features["observation.force_history"].type is FeatureType.ENV
+
+
+def test_a_history_without_its_window_feature_is_refused_naming_the_converter():
+    config = force_config(force_adapter=ForceAdapterConfig(force_history=3))
+    with pytest.raises(ValueError, match="trains on 'observation.force_history' .*force-adapter-force-windows"):
+        make_pi0_force_pre_post_processors(config, STATS)
+    config = window_config(force_history=4)
+    with pytest.raises(ValueError, match=r"'observation.force_history' must have shape \(4, 6\), got \(3, 6\)"):
+        make_pi0_force_pre_post_processors(config, STATS)
