@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -58,3 +59,14 @@ def train_argv(kind: str, base: Path, dataset: Path, output: Path, *extra: str) 
         "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
         "--wandb.enable=false", f"--output_dir={output}", *extra,
     ]  # fmt: skip
+
+
+def eval_on_force_test_env(checkpoint: Path, output: Path, cwd: Path, episodes: int = 1) -> tuple[dict, str]:
+    """``lerobot-eval`` of ``checkpoint`` on the test env with a force (``force_test_env``), one episode a
+    batch: its ``eval_info.json`` and its log."""
+    log = run([
+        str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
+        "--env.discover_packages_path=force_test_env", f"--eval.n_episodes={episodes}", "--eval.batch_size=1",
+        "--policy.device=cpu", f"--output_dir={output}",
+    ], cwd)  # fmt: skip
+    return json.loads((output / "eval_info.json").read_text()), log

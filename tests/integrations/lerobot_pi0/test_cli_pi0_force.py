@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from cli import BIN, assert_resumes_exactly, run, train_argv
+from cli import BIN, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
 from offline_assets import (
     install_tokenizer,
     make_force_dataset,
@@ -89,20 +89,7 @@ def test_from_pretrained_rebuilds_config_adapter_and_processors(trained, assets)
 def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
     checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
     output = assets["root"] / "eval"
-    run(
-        [
-            str(BIN / "lerobot-eval"),
-            f"--policy.path={checkpoint}",
-            "--env.type=force_test",
-            "--env.discover_packages_path=force_test_env",
-            "--eval.n_episodes=2",
-            "--eval.batch_size=1",
-            "--policy.device=cpu",
-            f"--output_dir={output}",
-        ],
-        assets["root"],
-    )
-    info = json.loads((output / "eval_info.json").read_text())
+    info, _ = eval_on_force_test_env(checkpoint, output, assets["root"], episodes=2)
     assert info["overall"]["n_episodes"] == 2
     assert 0.0 <= info["overall"]["pc_success"] <= 100.0
     assert len(list((output / "videos").rglob("*.mp4"))) == 2
@@ -120,22 +107,10 @@ def test_lerobot_eval_loads_a_wrapped_pi0_checkpoint_force_aware(assets):
     for processor_file in assets["pi0"].glob("policy_*processor*"):
         shutil.copy(processor_file, checkpoint)
     output = assets["root"] / "eval_wrapped"
-    log = run(
-        [
-            str(BIN / "lerobot-eval"),
-            f"--policy.path={checkpoint}",
-            "--env.type=force_test",
-            "--env.discover_packages_path=force_test_env",
-            "--eval.n_episodes=1",
-            "--eval.batch_size=1",
-            "--policy.device=cpu",
-            f"--output_dir={output}",
-        ],  # fmt: skip
-        assets["root"],
-    )
+    info, log = eval_on_force_test_env(checkpoint, output, assets["root"])
     assert "'job_name': 'force_test_pi0_force'" in log  # LeRobot built the type from config.json: pi0_force
     assert "Could not load state dict" not in log
-    assert json.loads((output / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+    assert info["overall"]["n_episodes"] == 1
 
 
 def test_lora_training_saves_only_lora_and_adapter_weights_and_reloads(assets):

@@ -6,11 +6,9 @@ included; the runs below train on them, resume exactly and evaluate on the test 
 
 from __future__ import annotations
 
-import json
-
 import pytest
 import torch
-from cli import BIN, assert_resumes_exactly, run, train_argv
+from cli import BIN, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
 from offline_assets import install_tokenizer, make_force_dataset, save_tiny_base
 from safetensors.torch import load_file
 
@@ -52,10 +50,8 @@ def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, 
 def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
     checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
     output = assets["root"] / "eval"
-    run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=force_test",
-         "--env.discover_packages_path=force_test_env", "--eval.n_episodes=1", "--eval.batch_size=1",
-         "--policy.device=cpu", f"--output_dir={output}"], assets["root"])  # fmt: skip
-    assert json.loads((output / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+    info, _ = eval_on_force_test_env(checkpoint, output, assets["root"])
+    assert info["overall"]["n_episodes"] == 1
 
 
 def test_two_process_ddp_under_accelerate_launch(assets):
