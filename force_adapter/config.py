@@ -173,6 +173,16 @@ class ForceAdapterConfig:
         return self.fusion == "fvlmoe" or self.uses_force_token
 
     @property
+    def token_before_vlm(self) -> bool:
+        """Whether the force token joins the VLM's prefix (``*_before_vlm``), not the expert's suffix."""
+        return self.fusion in ("linear_before_vlm", "moe_before_vlm")
+
+    @property
+    def has_router(self) -> bool:
+        """Whether the adapter routes through a sparse MoE (FVLMoE's, or the MoE force token's)."""
+        return self.fusion in ("fvlmoe", "moe_before_vlm")
+
+    @property
     def fresh_equals_base(self) -> bool:
         """Whether a freshly wrapped policy (zero-initialized output) acts exactly as its base."""
         return not self.uses_force_token

@@ -42,7 +42,7 @@ class ForceToken(nn.Module):
             nn.init.zeros_(self.proj.weight)
             nn.init.zeros_(self.proj.bias)
         self.moe_norm = self.moe = None
-        if config.fusion == "moe_before_vlm":
+        if config.has_router:
             self.moe_norm = nn.LayerNorm(width)
             self.moe = SparseMoE(
                 width,

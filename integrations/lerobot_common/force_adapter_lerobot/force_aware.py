@@ -68,7 +68,7 @@ class ForceAwareModel:
     def _fused_prefix(self, embs: Tensor, pad_masks: Tensor, att_masks: Tensor, force: Tensor) -> Masked:
         """The prefix [b, p, d] (and its pad and attention masks [b, p]); with a ``*_before_vlm``
         fusion the force token is appended, in the last token's attention block."""
-        if self.force_adapter_config.fusion not in ("linear_before_vlm", "moe_before_vlm"):
+        if not self.force_adapter_config.token_before_vlm:
             return embs, pad_masks, att_masks
         token = self._force_token(force)
         return with_token(embs, pad_masks, att_masks, token, at_start=False)
@@ -227,7 +227,7 @@ class ForceAwarePolicy:
         """The adapter's weighted losses to add (per sample [b] if ``per_sample``) and their logged values."""
         cfg = self.force_adapter_config
         added, terms = 0.0, {}
-        if cfg.fusion in ("fvlmoe", "moe_before_vlm") and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
+        if cfg.has_router and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
             out = self.model.last_adapter_output
             added = added + out.aux_loss
             terms["force_adapter/load_balance_loss"] = out.load_balance_loss.item()
