@@ -45,12 +45,15 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
       the wrench after it: what LeRobot's robot paths (``lerobot-record``, the async policy server)
       make of `lerobot_robot_ft.WithFTSensor`'s observation, which they fold into one state vector.
       The last ``dim`` values become the force. (``state_dim`` None: checkpoints saved before it.)
+    - With ``required`` (a policy that reads the force), an observation that has a state but neither
+      the force nor the wrench after its state is refused, saying how a robot provides it.
     """
 
     key: str = "observation.force"
     dim: int = 6
     state_dim: int | None = None
     time_steps: int | None = None
+    required: bool = False
     _said_split: bool = field(default=False, init=False, repr=False)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
@@ -66,6 +69,13 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
                 )
                 self._said_split = True
             return {**observation, OBS_STATE: state[..., : self.state_dim], self.key: state[..., self.state_dim :]}
+        if force is None and self.required and isinstance(state, torch.Tensor):
+            raise KeyError(
+                f"the policy reads {self.key!r}, but the observation has only {sorted(observation)} (its "
+                f"{OBS_STATE!r} has {state.shape[-1]} values, not the policy's {self.state_dim} plus the "
+                f"{self.dim} of a wrench). On a robot, add the sensor with --robot.type=with_ft_sensor; with "
+                "lerobot-rollout also pass --robot.rollout_names=true (it drops scalars not named *.pos or *.vel)"
+            )
         if not isinstance(force, torch.Tensor):
             return observation  # absent (fusion none) or not yet a tensor: the policy checks it
         if force.shape == (self.dim,):
@@ -79,7 +89,8 @@ class ForceShapeProcessorStep(ObservationProcessorStep):
         return observation
 
     def get_config(self) -> dict[str, Any]:
-        return {"key": self.key, "dim": self.dim, "state_dim": self.state_dim, "time_steps": self.time_steps}
+        return {"key": self.key, "dim": self.dim, "state_dim": self.state_dim, "time_steps": self.time_steps,
+                "required": self.required}  # fmt: skip
 
     def transform_features(self, features):
         return features
@@ -145,7 +156,7 @@ def force_shape_step(config: Any, dataset_stats: dict[str, dict[str, Any]] | Non
     steps = config.observation_delta_indices
     return ForceShapeProcessorStep(
         key=adapter.force_key, dim=adapter.force_dim, state_dim=state.shape[0] if state else None,
-        time_steps=len(steps) if steps is not None else None,
+        time_steps=len(steps) if steps is not None else None, required=adapter.reads_force,
     )  # fmt: skip
 
 

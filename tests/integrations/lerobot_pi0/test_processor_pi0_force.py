@@ -115,7 +115,16 @@ def test_the_pipeline_saves_the_policys_state_size():
     install_tokenizer()
     pre, _ = make_pi0_force_pre_post_processors(force_config(), STATS)
     step = next(s for s in pre.steps if isinstance(s, ForceShapeProcessorStep))
-    assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5, "time_steps": None}
+    assert step.get_config() == {"key": "observation.force", "dim": 6, "state_dim": 5, "time_steps": None,
+                                 "required": True}  # fmt: skip
+
+
+def test_a_robot_observation_without_the_force_is_refused_saying_how_to_provide_it():
+    step = ForceShapeProcessorStep(key="observation.force", dim=6, state_dim=5, required=True)
+    with pytest.raises(KeyError, match=r"has 5 values, not the policy's 5 plus the 6 of a wrench.*rollout_names=true"):
+        step.observation({"observation.state": torch.zeros(1, 5)})  # what lerobot-rollout makes of a sensor it drops
+    optional = ForceShapeProcessorStep(key="observation.force", dim=6, state_dim=5)  # fusion none
+    assert "observation.force" not in optional.observation({"observation.state": torch.zeros(1, 5)})
 
 
 def window_config(**adapter):
