@@ -94,8 +94,8 @@ def test_state_concat_writes_the_normalized_force_into_the_prompt_beside_the_sta
     )
     bins = prompt.split("State: ")[1].split(";")[0].split()
     assert len(bins) == 4 + 6  # the 4 state values, then the 6 force values
-    with pytest.raises(KeyError, match="appends 'observation.force' to the state"):
-        preprocessor({k: v for k, v in batch.items() if k != "observation.force"})
+    with pytest.raises(KeyError, match="the policy reads 'observation.force', but the observation has only"):
+        preprocessor({k: v for k, v in batch.items() if k != "observation.force"})  # refused before the prompt
 
 
 def test_lora_training_targets_pi05s_own_modules(assets):

@@ -1,0 +1,20 @@
+"""`ForceIntoStateProcessorStep` (pi05's ``state_concat``): the force goes where the state goes, or is refused."""
+
+import pytest
+import torch
+
+from force_adapter_lerobot.processor import ForceIntoStateProcessorStep
+
+
+def test_the_force_is_appended_to_the_state():
+    step = ForceIntoStateProcessorStep("observation.force")
+    out = step.observation({"observation.state": torch.zeros(2, 4), "observation.force": torch.ones(2, 6)})
+    assert torch.equal(out["observation.state"], torch.cat([torch.zeros(2, 4), torch.ones(2, 6)], dim=-1))
+
+
+def test_a_missing_force_or_another_batch_shape_is_refused():
+    step = ForceIntoStateProcessorStep("observation.force")
+    with pytest.raises(KeyError, match="appends 'observation.force' to the state, but the observation has only"):
+        step.observation({"observation.state": torch.zeros(2, 4)})
+    with pytest.raises(ValueError, match=r"\[2, 4\] and 'observation.force' \[3, 6\] differ in their batch shape"):
+        step.observation({"observation.state": torch.zeros(2, 4), "observation.force": torch.ones(3, 6)})
