@@ -91,6 +91,16 @@ def split_force(
     return LeRobotDataset(repo_id, root=output_root)
 
 
+def converter_parser(prog: str, doc: str) -> argparse.ArgumentParser:
+    """A dataset converter's command line: its input and output folders and their repo ids."""
+    parser = argparse.ArgumentParser(prog=prog, description=doc.split("\n\n")[0])
+    parser.add_argument("--input-root", type=Path, required=True, help="LeRobotDataset folder to read (never modified)")
+    parser.add_argument("--output-root", type=Path, required=True, help="new dataset folder (must not exist)")
+    parser.add_argument("--input-repo-id", help="repo id of the input (default: local/<folder name>)")
+    parser.add_argument("--output-repo-id", help="repo id of the output (default: local/<folder name>)")
+    return parser
+
+
 def check_roots(input_root: Path, output_root: Path) -> None:
     """A converter's folders: the input a LeRobot dataset, the output new and outside it (never the input)."""
     if output_root.exists():
@@ -189,14 +199,10 @@ def _check_result(result: LeRobotDataset, source: LeRobotDataset) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="force-adapter-split-force", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--input-root", type=Path, required=True, help="LeRobotDataset folder to read (never modified)")
-    parser.add_argument("--output-root", type=Path, required=True, help="new dataset folder (must not exist)")
+    parser = converter_parser("force-adapter-split-force", __doc__)
     parser.add_argument("--force-slice", type=parse_slice, default=slice(7, 13), help="START:STOP in the state (7:13)")
     parser.add_argument("--tare-frames", type=int, default=0, help="subtract each episode's mean of its first N frames")
     parser.add_argument("--keep-in-state", action="store_true", help="leave the wrench in observation.state too")
-    parser.add_argument("--input-repo-id", help="repo id of the input (default: local/<folder name>)")
-    parser.add_argument("--output-repo-id", help="repo id of the output (default: local/<folder name>)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:

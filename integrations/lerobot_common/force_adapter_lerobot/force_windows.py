@@ -15,7 +15,6 @@ only once it reloads and checks.
 
 from __future__ import annotations
 
-import argparse
 import logging
 import sys
 from collections.abc import Sequence
@@ -25,7 +24,7 @@ import numpy as np
 from lerobot.datasets.io_utils import write_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from .convert_force_dataset import FORCE_KEY, check_roots, modify, read_column, scratch_beside
+from .convert_force_dataset import FORCE_KEY, check_roots, converter_parser, modify, read_column, scratch_beside
 
 HISTORY_KEY, FUTURE_KEY = f"{FORCE_KEY}_history", f"{FORCE_KEY}_future"
 
@@ -97,13 +96,9 @@ def add_force_windows(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="force-adapter-force-windows", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--input-root", type=Path, required=True, help="LeRobotDataset folder to read (never modified)")
-    parser.add_argument("--output-root", type=Path, required=True, help="new dataset folder (must not exist)")
+    parser = converter_parser("force-adapter-force-windows", __doc__)
     parser.add_argument("--history", type=int, default=1, help="K: the last K readings per frame (K > 1 adds them)")
     parser.add_argument("--future", type=int, default=0, help="H: the next H readings per frame (the chunk size)")
-    parser.add_argument("--input-repo-id", help="repo id of the input (default: local/<folder name>)")
-    parser.add_argument("--output-repo-id", help="repo id of the output (default: local/<folder name>)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:
