@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -47,6 +48,13 @@ def install_tokenizer() -> None:
         (folder / "config.json").write_text(json.dumps({"model_type": model_type}))
         (snapshot / "refs").mkdir(parents=True, exist_ok=True)
         (snapshot / "refs" / "main").write_text(commit)
+
+
+def folder_digest(root: Path) -> dict:
+    """Every file under ``root`` -> its SHA-256: equal digests mean the folder was left untouched."""
+    return {
+        p.relative_to(root): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()
+    }
 
 
 def force_features(use_videos: bool = False) -> dict:

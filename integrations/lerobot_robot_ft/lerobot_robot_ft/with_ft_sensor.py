@@ -39,11 +39,15 @@ class WithFTSensor(Robot):
 
     @property
     def observation_features(self) -> dict:
+        return self._observation_names.features(self._own_observation_features())
+
+    def _own_observation_features(self) -> dict:
+        """The robot's observation features and the wrench's, under their own names."""
         own = self.robot.observation_features
         clash = sorted(set(own) & set(self.wrench_names))
         if clash:
             raise ValueError(f"the robot already observes {clash}; choose another --robot.prefix")
-        return self._observation_names.features({**own, **dict.fromkeys(self.wrench_names, float)})
+        return {**own, **dict.fromkeys(self.wrench_names, float)}
 
     @property
     def action_features(self) -> dict:
@@ -104,8 +108,7 @@ class WithFTSensor(Robot):
     @cached_property
     def _observation_names(self) -> RolloutNames:
         """The observation's renaming (none without ``rollout_names``)."""
-        own = {**self.robot.observation_features, **dict.fromkeys(self.wrench_names, float)}
-        return RolloutNames.of(own if self.config.rollout_names else {})
+        return RolloutNames.of(self._own_observation_features() if self.config.rollout_names else {})
 
     @cached_property
     def _action_names(self) -> RolloutNames:

@@ -1,21 +1,13 @@
 """``force-adapter-split-force``: the wrench moves from the state into ``observation.force``."""
 
-import hashlib
-
 import numpy as np
 import pandas as pd
 import pytest
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from offline_assets import make_state_wrench_dataset
+from offline_assets import folder_digest, make_state_wrench_dataset
 
 from force_adapter_lerobot.convert_force_dataset import main, split_force
-
-
-def digest(root) -> dict:
-    return {
-        p.relative_to(root): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()
-    }
 
 
 @pytest.fixture(scope="module")
@@ -26,9 +18,9 @@ def source(tmp_path_factory):
 
 
 def test_the_wrench_is_split_out_tared_and_the_input_is_untouched(source, tmp_path):
-    before = digest(source)
+    before = folder_digest(source)
     assert main(["--input-root", str(source), "--output-root", str(tmp_path / "out"), "--tare-frames", "2"]) == 0
-    assert digest(source) == before
+    assert folder_digest(source) == before
 
     original = LeRobotDataset("local/in", root=source)
     result = LeRobotDataset("local/out", root=tmp_path / "out")

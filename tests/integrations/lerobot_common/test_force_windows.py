@@ -1,19 +1,11 @@
 """``force-adapter-force-windows``: each frame gets its last K and next H readings, clamped to its episode."""
 
-import hashlib
-
 import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from offline_assets import FRAMES, make_force_dataset
+from offline_assets import FRAMES, folder_digest, make_force_dataset
 
 from force_adapter_lerobot.force_windows import main
-
-
-def digest(root) -> dict:
-    return {
-        p.relative_to(root): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()
-    }
 
 
 @pytest.fixture(scope="module")
@@ -24,12 +16,12 @@ def source(tmp_path_factory):
 
 
 def test_the_windows_hold_the_neighbouring_readings_of_the_same_episode(source, tmp_path, capsys):
-    before = digest(source)
+    before = folder_digest(source)
     assert (
         main(["--input-root", str(source), "--output-root", str(tmp_path / "out"), "--history", "3", "--future", "4"])
         == 0
     )
-    assert digest(source) == before
+    assert folder_digest(source) == before
     assert "observation.force_history (3, 6), observation.force_future (4, 6)" in capsys.readouterr().out
     result = LeRobotDataset("local/out", root=tmp_path / "out")
     table = result.hf_dataset.with_format("numpy")
