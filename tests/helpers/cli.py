@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -70,3 +71,18 @@ def eval_on_force_test_env(checkpoint: Path, output: Path, cwd: Path, episodes: 
         "--policy.device=cpu", f"--output_dir={output}",
     ], cwd)  # fmt: skip
     return json.loads((output / "eval_info.json").read_text()), log
+
+
+def free_port() -> int:
+    """A loopback port free now, so that runs going on at once (pytest's workers) never share one."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def accelerate_launch(train: list[str], cwd: Path) -> str:
+    """``train`` (a ``lerobot-train`` argv) as two CPU processes under ``accelerate launch``: its log."""
+    launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
+              f"--main_process_port={free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
+              "-m", "lerobot.scripts.lerobot_train", *train[1:]]  # fmt: skip
+    return run(launch, cwd)

@@ -1,7 +1,6 @@
 """Async inference: LeRobot's policy server (through ``force-adapter-policy-server``'s set-up) serving a
 ``pi0_force`` checkpoint to LeRobot's robot client driving the simulator with its wrist sensor, on the loopback."""
 
-import socket
 import threading
 import time
 from concurrent import futures
@@ -9,6 +8,7 @@ from concurrent import futures
 import grpc
 import numpy as np
 import pytest
+from cli import free_port
 from lerobot.async_inference.configs import PolicyServerConfig, RobotClientConfig
 from lerobot.async_inference.constants import SUPPORTED_POLICIES
 from lerobot.async_inference.policy_server import PolicyServer
@@ -26,12 +26,6 @@ from force_adapter_lerobot.policy_server import allow_force_aware_policies, forc
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     return save_sim_policy(tmp_path_factory.mktemp("pi0_force"))
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 def test_the_server_accepts_the_force_aware_types():

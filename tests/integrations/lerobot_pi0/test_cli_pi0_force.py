@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from cli import BIN, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
+from cli import accelerate_launch, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
 from offline_assets import (
     install_tokenizer,
     make_force_dataset,
@@ -157,9 +157,7 @@ def test_two_process_ddp_under_accelerate_launch_with_idle_experts(assets):
     output = assets["root"] / "ddp"
     args = train_args(assets, output, "--policy.force_adapter.num_experts=8")
     args = [a for a in args if not a.startswith("--batch_size")] + ["--batch_size=1"]
-    launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
-              "--mixed_precision=no", "--dynamo_backend=no", "-m", "lerobot.scripts.lerobot_train", *args[1:]]  # fmt: skip
-    log = run(launch, assets["root"])
+    log = accelerate_launch(args, assets["root"])
     assert "Effective batch size: 1 x 2 = 2" in log
     assert len([line for line in log.splitlines() if " step:" in line]) == 4
     weights = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")

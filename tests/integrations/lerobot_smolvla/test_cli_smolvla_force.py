@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from cli import BIN, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
+from cli import accelerate_launch, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
 from offline_assets import install_tokenizer, make_force_dataset, save_tiny_base
 from safetensors.torch import load_file
 
@@ -57,10 +57,7 @@ def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
 def test_two_process_ddp_under_accelerate_launch(assets):
     output = assets["root"] / "ddp"
     args = [a for a in train_args(assets, output, "--steps=2") if not a.startswith(("--batch_size", "--steps=4"))]
-    launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
-              "--mixed_precision=no", "--dynamo_backend=no", "-m", "lerobot.scripts.lerobot_train", *args[1:],
-              "--batch_size=1"]  # fmt: skip
-    log = run(launch, assets["root"])
+    log = accelerate_launch([*args, "--batch_size=1"], assets["root"])
     assert (
         "Effective batch size: 1 x 2 = 2" in log and len([line for line in log.splitlines() if " step:" in line]) == 2
     )
