@@ -9,12 +9,14 @@ HELPERS = Path(__file__).parent / "helpers"
 sys.path.insert(0, str(HELPERS))
 
 # Offline by construction: nothing may come from the hub. The PaliGemma tokenizer pi0's and pi05's
-# processors ask for is built locally into this cache (tests/helpers/offline_assets.py).
+# processors ask for is built locally into this cache (tests/helpers/offline_assets.py). A fresh cache
+# and LeRobot home for each process (each pytest-xdist worker too): never the user's, never shared.
 os.environ["HF_HUB_OFFLINE"] = "1"
-os.environ.setdefault("HF_HUB_CACHE", tempfile.mkdtemp(prefix="force-adapter-hub-"))
-os.environ.setdefault("HF_LEROBOT_HOME", tempfile.mkdtemp(prefix="force-adapter-lerobot-"))
+os.environ["HF_HUB_CACHE"] = tempfile.mkdtemp(prefix="force-adapter-hub-")
+os.environ["HF_LEROBOT_HOME"] = tempfile.mkdtemp(prefix="force-adapter-lerobot-")
 os.environ.setdefault("WANDB_MODE", "disabled")
 
+import pytest
 import torch
 
 torch.set_num_threads(1)  # 2-core machines: torch's default threading oversubscribes
@@ -23,7 +25,13 @@ torch.set_num_threads(1)  # 2-core machines: torch's default threading oversubsc
 # Nothing the tests run may write into the work tree: run from a scratch folder (MuJoCo writes
 # MUJOCO_LOG.TXT into the working folder on a warning), and fail the session if the tree changed.
 ROOT = Path(__file__).parents[1]
-os.chdir(tempfile.mkdtemp(prefix="force-adapter-cwd-"))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def scratch_working_folder() -> None:
+    """Run the tests from a scratch folder (a fixture, not at import: pytest-xdist starts its workers in
+    the folder the tests were started from)."""
+    os.chdir(tempfile.mkdtemp(prefix="force-adapter-cwd-"))
 
 
 def _tree_changes() -> set[str]:
