@@ -135,7 +135,9 @@ def record(
                 if info["is_success"] or keep_failed:
                     for frame in frames:
                         dataset.add_frame(frame)
-                    dataset.save_episode()
+                    # Encoded here: LeRobot's per-episode process pool forks this process beside tqdm's
+                    # monitor thread (a fork that can deadlock), and two small videos gain nothing from it.
+                    dataset.save_episode(parallel_encoding=False)
                     bar.update(1)
                 bar.set_postfix(attempts=attempts)
         finally:

@@ -33,9 +33,9 @@ def local_gradients(rank: int) -> dict[str, torch.Tensor]:
     return {n: p.grad.clone() for n, p in moe.named_parameters()}
 
 
-def worker(rank: int, init_file: str, results: dict) -> None:
+def worker(rank: int, folder: str) -> None:
     torch.set_num_threads(1)
-    dist.init_process_group("gloo", init_method=f"file://{init_file}", rank=rank, world_size=2)
+    dist.init_process_group("gloo", init_method=f"file://{folder}/init", rank=rank, world_size=2)
     moe = make_moe()
     with torch.no_grad():
         moe.router.weight.copy_(torch.eye(EXPERTS, DIM))
@@ -45,13 +45,13 @@ def worker(rank: int, init_file: str, results: dict) -> None:
         out = ddp(rank_input(rank))
         assert out.stats.tokens_per_expert.tolist() == [6 if e == rank else 0 for e in range(EXPERTS)]
         out.output.sum().backward()
-    results[rank] = {n: p.grad.clone() for n, p in moe.named_parameters()}
+    torch.save({n: p.grad.clone() for n, p in moe.named_parameters()}, f"{folder}/grads_{rank}.pt")
     dist.destroy_process_group()
 
 
 def test_ddp_without_find_unused_parameters_averages_gradients_of_idle_experts(tmp_path):
-    results = mp.Manager().dict()
-    mp.spawn(worker, args=(str(tmp_path / "init"), results), nprocs=2, join=True)
+    mp.spawn(worker, args=(str(tmp_path),), nprocs=2, join=True)  # spawned: no fork of this (threaded) process
+    results = [torch.load(tmp_path / f"grads_{rank}.pt") for rank in range(2)]
     expected = {n: (local_gradients(0)[n] + local_gradients(1)[n]) / 2 for n in results[0]}
     for name, grad in expected.items():
         torch.testing.assert_close(results[0][name], grad, rtol=1e-5, atol=1e-6)
