@@ -16,7 +16,7 @@ from lerobot_robot_ft import SensorError, WithFTSensorConfig
 
 from force_adapter import ConfigError
 
-TASK, SIZE, FPS, EPISODE_S = "press_pump", 32, 20, 2.0
+TASK, SIZE, FPS, EPISODE_S = "press_pump", 32, 20, 4.0  # 80 frames an episode, fewer under load
 
 
 def expert_episode(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
