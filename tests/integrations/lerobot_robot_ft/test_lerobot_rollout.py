@@ -13,7 +13,7 @@ from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from lerobot_robot_ft import AXES, WithFTSensor
 from sim_policy import save_sim_policy
 
-EPISODE_S, DURATION_S, FPS = 1.0, 3.5, 20
+EPISODE_S, DURATION_S, FPS = 1.0, 6.0, 20
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,10 @@ def rollout_argv(checkpoint, tmp_path, *inference: str) -> list[str]:
 
 @pytest.mark.parametrize(
     "inference",
-    [("--inference.type=sync",), ("--inference.type=rtc", "--inference.rtc.execution_horizon=4")],
+    [  # RTC infers again once the queue holds queue_threshold actions or fewer: below the chunk of 4, or it never rests
+        ("--inference.type=sync",),
+        ("--inference.type=rtc", "--inference.rtc.execution_horizon=4", "--inference.queue_threshold=2"),
+    ],
     ids=["sync", "rtc"],
 )
 def test_lerobot_rollout_drives_the_simulator_with_the_force_the_sensor_read(
