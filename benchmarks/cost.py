@@ -385,6 +385,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--skip-medium", action="store_true")
+    parser.add_argument("--skip-full-size", action="store_true", help="only the medium-size CPU timings")
     parser.add_argument("--memory-worker", choices=["base", "wrapped"], help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -395,8 +396,9 @@ def main() -> None:
         "host": args.host,
         "hardware": {"machine": platform.machine(), "processor": platform.processor(), "torch_threads": args.threads},
         "torch": torch.__version__,
-        "full_size": full_size(HOSTS[args.host]),
     }
+    if not args.skip_full_size:
+        report["full_size"] = full_size(HOSTS[args.host])
     if not args.skip_medium:
         report["medium_size"] = medium_size(args.host, args.repeats, args.threads)
     if torch.cuda.is_available() and args.host == "pi0":
