@@ -27,11 +27,14 @@ torch.set_num_threads(1)  # 2-core machines: torch's default threading oversubsc
 ROOT = Path(__file__).parents[1]
 
 
-@pytest.fixture(scope="session", autouse=True)
-def scratch_working_folder() -> None:
-    """Run the tests from a scratch folder (a fixture, not at import: pytest-xdist starts its workers in
-    the folder the tests were started from)."""
-    os.chdir(tempfile.mkdtemp(prefix="force-adapter-cwd-"))
+def pytest_configure(config: pytest.Config) -> None:
+    """Run from a scratch folder from before collection on: some modules write at import time (LeRobot's
+    async-inference classes create ``logs/`` in the working folder). A pytest-xdist controller stays put,
+    since its workers start in its working folder and resolve the test paths from there; each worker then
+    moves itself."""
+    is_xdist_controller = bool(getattr(config.option, "numprocesses", None)) and not hasattr(config, "workerinput")
+    if not is_xdist_controller:
+        os.chdir(tempfile.mkdtemp(prefix="force-adapter-cwd-"))
 
 
 def _tree_changes() -> set[str]:
