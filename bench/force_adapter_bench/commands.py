@@ -10,6 +10,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from lerobot_env_forcesim.tasks import TASKS
+
 from .plan import FORCE_REPLAY, FORCE_ZERO, NOISY_SENSOR, VARIANT_PREFIX, Plan
 
 BIN = Path(sys.executable).parent  # the console scripts of this environment
@@ -68,8 +70,10 @@ PROMPT_TEXT = {"pi05_force": ["Task , State : ; Action", " ".join(str(b) for b i
 
 
 def tokenizer_argv(plan: Plan, layout: Layout) -> list[str]:
+    """The plan's recorded tasks, its ``vocabulary`` tasks' instructions and its policy type's prompt words."""
     datasets = [arg for task in plan.tasks for arg in ("--dataset-root", str(layout.dataset(task)))]
-    extra = [arg for text in PROMPT_TEXT.get(plan.policy_type, []) for arg in ("--extra-text", text)]
+    texts = [TASKS[task].instruction for task in plan.vocabulary_tasks[len(plan.tasks) :]]
+    extra = [arg for text in texts + PROMPT_TEXT.get(plan.policy_type, []) for arg in ("--extra-text", text)]
     return [str(BIN / "force-adapter-build-tokenizer"), *datasets, *extra, "--output", str(layout.tokenizer)]
 
 

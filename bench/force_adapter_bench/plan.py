@@ -4,7 +4,8 @@ A plan names the tasks, the policies to compare (``fusions``: each a ``--policy.
 or a named ``[variants.<name>]`` table: a fusion with more ``--policy.force_adapter.*`` options, such
 as a force history), the image size, how many expert episodes to record, the training (steps, batch,
 the policy's size and optimizer fields as ``--policy.<name>``) and the evaluation (episodes, seeds,
-which extra conditions). Every key is checked: an unknown key, task, variant or fusion is an error
+which extra conditions). ``vocabulary`` names more tasks whose instructions the tokenizer learns, so
+that plans with different tasks train on the same token ids and their shared cells are the same runs. Every key is checked: an unknown key, task, variant or fusion is an error
 naming it.
 """
 
@@ -68,6 +69,7 @@ class Plan:
     tasks: tuple[str, ...]
     fusions: tuple[str, ...]  # fusion names, or names of `variants`
     variants: dict[str, Variant] = field(default_factory=dict)
+    vocabulary: tuple[str, ...] = ()  # more tasks whose instructions the tokenizer knows
     policy_type: str = "pi0_force"
     image_size: int = 64
     record: RecordPlan = field(default_factory=RecordPlan)
@@ -79,6 +81,11 @@ class Plan:
     def digest(self) -> str:
         """A fingerprint of what the plan computes (the TOML's content), to refuse mixing plans in one folder."""
         return hashlib.sha256(repr(self).encode()).hexdigest()[:16]
+
+    @property
+    def vocabulary_tasks(self) -> tuple[str, ...]:
+        """Every task whose instruction the tokenizer learns: the plan's own, then ``vocabulary``'s others."""
+        return self.tasks + tuple(task for task in self.vocabulary if task not in self.tasks)
 
     def fusion_of(self, name: str) -> str:
         """The ``--policy.force_adapter.fusion`` of a compared policy (a fusion, or a variant's)."""
@@ -148,6 +155,7 @@ def parse_plan(text: str) -> Plan:
         tasks=tuple(_typed("tasks", data["tasks"], list)),
         fusions=tuple(_typed("fusions", data["fusions"], list)),
         variants={name: _variant(name, table) for name, table in variants.items()},
+        vocabulary=tuple(_typed("vocabulary", data.get("vocabulary", []), list)),
         policy_type=_typed("policy_type", data.get("policy_type", "pi0_force"), str),
         image_size=_typed("image_size", data.get("image_size", 64), int),
         source=text,
@@ -205,9 +213,10 @@ def _typed(name: str, value: Any, kind: type) -> Any:
 def _validate(plan: Plan) -> None:
     if not plan.tasks:
         raise ValueError("plan: tasks must name at least one task")
-    for task in plan.tasks:
-        if task not in TASKS:
-            raise ValueError(f"plan: unknown task {task!r}; tasks: {sorted(TASKS)}")
+    for key, tasks in (("tasks", plan.tasks), ("vocabulary", plan.vocabulary)):
+        for task in tasks:
+            if task not in TASKS:
+                raise ValueError(f"plan: {key} names unknown task {task!r}; tasks: {sorted(TASKS)}")
     if not plan.fusions:
         raise ValueError("plan: fusions must name at least one fusion")
     for fusion in plan.fusions:

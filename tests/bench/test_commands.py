@@ -87,3 +87,15 @@ def test_the_tokenizer_covers_pi05s_digitized_state_only_for_pi05():
     argv = tokenizer_argv(load_plan("hosts_pi05"), LAYOUT)
     texts = [argv[i + 1] for i, arg in enumerate(argv) if arg == "--extra-text"]
     assert texts[0] == "Task , State : ; Action" and texts[1].split() == [str(b) for b in range(-1, 256)]
+
+
+def test_the_tokenizer_learns_the_vocabulary_tasks_the_plan_does_not_record():
+    from force_adapter_bench.commands import tokenizer_argv
+    from force_adapter_bench.plan import parse_plan
+
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nvocabulary = ["wipe_board", "press_pump"]\nfusions = ["none"]\n'
+    )
+    argv = tokenizer_argv(plan, LAYOUT)
+    assert argv[argv.index("--dataset-root") + 1] == "/o/data/press_pump" and argv.count("--dataset-root") == 1
+    assert [argv[i + 1] for i, arg in enumerate(argv) if arg == "--extra-text"] == ["wipe the marks off the board"]

@@ -23,12 +23,17 @@ def test_the_host_plans_run_one_task_without_and_with_the_adapter_on_each_new_ho
         assert plan.eval.episodes >= 50 and plan.eval.seed >= plan.record.seed + 3 * plan.record.episodes
 
 
-def test_the_ablations_plan_compares_every_fusion_on_insert_plug_with_the_paper_plans_training():
+def test_the_ablations_plan_compares_every_fusion_with_the_paper_plans_runs_as_its_baselines():
     ablations, paper = load_plan("ablations"), load_plan("paper")
-    assert ablations.tasks == ("insert_plug",) and set(FUSIONS) < set(ablations.fusions)
+    assert ablations.tasks == ("insert_plug", "press_pump") and set(FUSIONS) < set(ablations.fusions)
     assert ablations.adapter_options("fvlmoe_history") == {"fusion": "fvlmoe", "force_history": 4}
     assert ablations.force_windows("fvlmoe_future_force") == (1, ablations.train.policy["chunk_size"])
-    assert (ablations.train, ablations.record, ablations.image_size) == (paper.train, paper.record, paper.image_size)
+    # none, state_concat and fvlmoe on these tasks are the paper plan's runs: the same inputs everywhere
+    same = ("policy_type", "image_size", "record", "train")
+    assert [getattr(ablations, key) for key in same] == [getattr(paper, key) for key in same]
+    assert set(ablations.vocabulary_tasks) == set(paper.vocabulary_tasks) and set(ablations.tasks) < set(paper.tasks)
+    evaluation = ("episodes", "batch_size", "seed", "sensitivity")
+    assert [getattr(ablations.eval, key) for key in evaluation] == [getattr(paper.eval, key) for key in evaluation]
     assert ablations.eval.episodes >= 50 and ablations.eval.sensitivity
 
 
@@ -42,7 +47,11 @@ def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_general
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ('name = "t"\ntasks = ["peel_cucumber"]\nfusions = ["none"]\n', "unknown task 'peel_cucumber'; tasks: "),
+        (
+            'name = "t"\ntasks = ["peel_cucumber"]\nfusions = ["none"]\n',
+            "tasks names unknown task 'peel_cucumber'; tasks: ",
+        ),
+        (MINIMAL + 'vocabulary = ["peel"]\n', "vocabulary names unknown task 'peel'; tasks: "),
         ('name = "t"\ntasks = ["press_pump"]\nfusions = ["film"]\n', "unknown fusion 'film'; fusions: "),
         (MINIMAL + "colour = 1\n", r"plan plan: unknown keys \['colour'\]"),
         (MINIMAL + "[train]\nstep = 3\n", r"plan \[train\]: unknown keys \['step'\]"),
