@@ -163,7 +163,8 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
     lines.append(
         f"- Model and data: `{plan.policy_type}`, {plan.image_size} px cameras, {plan.record.episodes} expert "
         f"episodes a task (seeds from {plan.record.seed}), {plan.train.steps} steps at batch {plan.train.batch_size}; "
-        f"evaluation seeds {plan.eval.seed}-{plan.eval.seed + plan.eval.episodes - 1}"
+        f"evaluation seeds {plan.eval.seed}-{plan.eval.seed + plan.eval.episodes - 1}; the tokenizer knows the "
+        f"instructions of {', '.join(f'`{task}`' for task in plan.vocabulary_tasks)}"
     )
     lines.append("- Policy fields: " + ", ".join(f"`{k}={v}`" for k, v in plan.train.policy.items()))
     kinds: dict[str, float] = {}

@@ -82,6 +82,7 @@ def test_the_report_renders_the_tables_and_the_plots(tmp_path):
     assert "- `press_pump`: fvlmoe (100%) > none (25%); fvlmoe and none intervals overlap" in text
     assert "| `press_pump` | fvlmoe | 100% [51-100] | 0% [0-49] | 25% [5-70] | uses force |" in text
     assert "Partial" not in text and "none 1,010, fvlmoe 1,040" in text
+    assert "the tokenizer knows the instructions of `press_pump`\n" in text
     report = write_report(PLAN, tmp_path, tmp_path / "no-stages")
     assert (tmp_path / "success_rate.png").stat().st_size > 1000 and (tmp_path / "peak_force.png").is_file()
     assert len(json.loads((tmp_path / "results.json").read_text())["cells"]) == 4
