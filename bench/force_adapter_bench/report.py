@@ -17,11 +17,20 @@ from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, READS_FORCE, Plan
 from .stats import intervals_overlap, wilson_interval
 
 FUSION_NAMES = {
-    "none": "pi0 (no force)", "state_concat": "pi0 + force in state", "fvlmoe": "pi0 + FVLMoE (ForceVLA)",
+    "none": "{base} (no force)", "state_concat": "{base} + force in state", "fvlmoe": "{base} + FVLMoE (ForceVLA)",
     "linear_before_vlm": "force token before the VLM", "moe_before_vlm": "MoE force token before the VLM",
     "concat_after_vlm": "force token after the VLM (no FVLMoE)",
     "fvlmoe_history": "FVLMoE + force history", "fvlmoe_future_force": "FVLMoE + future-force prediction",
 }  # fmt: skip
+BASE_NAMES = {"pi0_force": "pi0", "pi05_force": "pi05", "smolvla_force": "SmolVLA"}
+
+
+def policy_name(plan: Plan, fusion: str) -> str:
+    """A compared policy's row label, naming the plan's base policy (pi0, pi05, SmolVLA)."""
+    base = BASE_NAMES.get(plan.policy_type, plan.policy_type)
+    return FUSION_NAMES.get(fusion, fusion).format(base=base)
+
+
 MEASURES = {
     "insertion_depth_mm": "insertion depth (mm)", "max_stroke_fraction": "stroke fraction",
     "wiped_fraction": "wiped fraction", "in_band_fraction": "in-band fraction",
@@ -79,7 +88,7 @@ def _main_table(plan: Plan, cells: dict) -> list[str]:
             k, n = sum(c["successes"] for c in done), sum(c["episodes"] for c in done)
             low, high = wilson_interval(k, n)
             average = f"{100 * k / n:.1f}% [{100 * low:.0f}-{100 * high:.0f}]"
-        lines.append(f"| {FUSION_NAMES.get(fusion, fusion)} | " + " | ".join(map(rate, row)) + f" | {average} |")
+        lines.append(f"| {policy_name(plan, fusion)} | " + " | ".join(map(rate, row)) + f" | {average} |")
     return [*lines, ""]
 
 
@@ -152,7 +161,7 @@ def _generalization(plan: Plan, cells: dict) -> list[str]:
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for fusion in plan.fusions:
         rates = " | ".join(rate(cells.get((t, fusion, c))) for t, c in columns)
-        lines.append(f"| {FUSION_NAMES.get(fusion, fusion)} | {rates} |")
+        lines.append(f"| {policy_name(plan, fusion)} | {rates} |")
     return [*lines, ""]
 
 

@@ -97,6 +97,16 @@ def test_a_partial_report_says_so(tmp_path):
     assert "**Partial**: 1 of 4 cells evaluated so far." in text and "| pi0 + FVLMoE (ForceVLA) | - | - |" in text
 
 
+def test_the_rows_name_the_plans_base_policy(tmp_path):
+    (tmp_path / "cells").mkdir()
+    c = cell("press_pump", "none", "nominal", 1)
+    (tmp_path / "cells" / "press_pump__none__nominal.json").write_text(json.dumps(c))
+    pi05 = parse_plan('name = "t"\npolicy_type = "pi05_force"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n')
+    text = render_markdown(pi05, load_cells(tmp_path), {}, {"cpu": "x", "cores": 2, "python": "3.12"})
+    assert "| pi05 (no force) | 25% [5-70] |" in text and "| pi05 + FVLMoE (ForceVLA) | - |" in text
+    assert "pi0 " not in text
+
+
 def test_equal_successes_are_ranked_as_a_tie():
     plan = parse_plan(
         'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "state_concat", "fvlmoe"]\n[eval]\nepisodes = 4\n'
