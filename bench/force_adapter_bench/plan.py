@@ -5,8 +5,8 @@ or a named ``[variants.<name>]`` table: a fusion with more ``--policy.force_adap
 as a force history), the image size, how many expert episodes to record, the training (steps, batch,
 the policy's size and optimizer fields as ``--policy.<name>``) and the evaluation (episodes, seeds,
 which extra conditions). ``vocabulary`` names more tasks whose instructions the tokenizer learns, so
-that plans with different tasks train on the same token ids and their shared cells are the same runs. Every key is checked: an unknown key, task, variant or fusion is an error
-naming it.
+that plans with different tasks train on the same token ids and their shared cells are the same runs.
+Every key is checked: an unknown key, task, variant or fusion is an error naming it.
 """
 
 from __future__ import annotations
