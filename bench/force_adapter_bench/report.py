@@ -28,7 +28,7 @@ BASE_NAMES = {"pi0_force": "pi0", "pi05_force": "pi05", "smolvla_force": "SmolVL
 def policy_name(plan: Plan, fusion: str) -> str:
     """A compared policy's row label, naming the plan's base policy (pi0, pi05, SmolVLA)."""
     base = BASE_NAMES.get(plan.policy_type, plan.policy_type)
-    return FUSION_NAMES.get(fusion, fusion).format(base=base)
+    return FUSION_NAMES[fusion].format(base=base) if fusion in FUSION_NAMES else fusion
 
 
 MEASURES = {

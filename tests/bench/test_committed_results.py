@@ -5,18 +5,17 @@ from pathlib import Path
 from force_adapter_bench.plan import load_plan
 
 RESULTS = Path(__file__).parents[2] / "benchmarks" / "results" / "closed_loop"
-SHARED_FUSIONS = ("none", "state_concat", "fvlmoe")
 
 
 def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cells():
-    ablations = load_plan("ablations")
+    ablations, shared_fusions = load_plan("ablations"), load_plan("paper").fusions
     expected = {
         f"{task}__{fusion}__{condition}.json"
         for task, fusion, condition in ablations.cells()
-        if fusion in SHARED_FUSIONS
+        if fusion in shared_fusions
     }
     shared = sorted(
-        p for p in (RESULTS / "ablations" / "cells").glob("*.json") if p.name.split("__")[1] in SHARED_FUSIONS
+        p for p in (RESULTS / "ablations" / "cells").glob("*.json") if p.name.split("__")[1] in shared_fusions
     )
     assert {p.name for p in shared} == expected
     for cell in shared:
