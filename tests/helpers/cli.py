@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import torch
@@ -16,17 +21,36 @@ BIN = Path(sys.executable).parent
 HELPERS = Path(__file__).parent
 
 
-def run(args: list[str], cwd: Path, expect_ok: bool = True) -> str:
-    """Run ``args`` (one thread, ``force_test_env`` discoverable); its output, or AssertionError naming the failure."""
+def run(args: list[str], cwd: Path, expect_ok: bool = True, timeout_s: float = 600) -> str:
+    """Run ``args`` (one thread, ``force_test_env`` discoverable); its output, or AssertionError naming the failure.
+
+    A run still going after ``timeout_s`` is stopped with SIGABRT, all its processes together, so that
+    each Python process among them prints where it was stuck (faulthandler) into the error.
+    """
     path = f"{HELPERS}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": path}
-    done = subprocess.run(args, check=False, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
-    log = done.stdout + done.stderr
-    if expect_ok and done.returncode != 0:
-        raise AssertionError(f"{' '.join(args[:3])} failed ({done.returncode}):\n{log[-4000:]}")
-    if not expect_ok and done.returncode == 0:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": path, "PYTHONFAULTHANDLER": "1"}
+    process = subprocess.Popen(
+        args, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+    try:
+        log, _ = process.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        _signal_group(process.pid, signal.SIGABRT)
+        try:
+            log, _ = process.communicate(timeout=30)
+        finally:
+            _signal_group(process.pid, signal.SIGKILL)  # whatever outlived its SIGABRT
+        raise AssertionError(f"{' '.join(args[:3])} still ran after {timeout_s} s; its stacks:\n{log[-8000:]}")
+    if expect_ok and process.returncode != 0:
+        raise AssertionError(f"{' '.join(args[:3])} failed ({process.returncode}):\n{log[-4000:]}")
+    if not expect_ok and process.returncode == 0:
         raise AssertionError(f"{' '.join(args[:3])} unexpectedly succeeded")
     return log
+
+
+def _signal_group(group: int, signum: int) -> None:
+    with suppress(ProcessLookupError):  # every process of the group has ended
+        os.killpg(group, signum)
 
 
 def assert_resumes_exactly(output: Path, root: Path) -> str:
@@ -80,9 +104,20 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
+@contextmanager
+def one_at_a_time(name: str) -> Iterator[None]:
+    """Hold the machine-wide lock ``name``: pytest's other worker, or another run of the suite, waits its turn."""
+    with open(Path(tempfile.gettempdir()) / f"force-adapter-tests-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
 def accelerate_launch(train: list[str], cwd: Path) -> str:
-    """``train`` (a ``lerobot-train`` argv) as two CPU processes under ``accelerate launch``: its log."""
-    launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
-              f"--main_process_port={free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
-              "-m", "lerobot.scripts.lerobot_train", *train[1:]]  # fmt: skip
-    return run(launch, cwd)
+    """``train`` (a ``lerobot-train`` argv) as two CPU processes under ``accelerate launch``: its log.
+
+    One launch at a time on the machine, so that two runs' gloo groups never meet on a port."""
+    with one_at_a_time("accelerate-launch"):
+        launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
+                  f"--main_process_port={free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
+                  "-m", "lerobot.scripts.lerobot_train", *train[1:]]  # fmt: skip
+        return run(launch, cwd)
