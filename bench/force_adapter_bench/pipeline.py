@@ -33,16 +33,15 @@ PLAN_FILE = "plan.toml"
 
 
 def claim_folder(folder: Path, plan: Plan) -> None:
-    """Make ``folder`` this plan's, or refuse it if another plan's results are there."""
+    """Make ``folder`` this plan's, or refuse it if another plan's results are there. A plan that
+    computes the same (same digest) but reads differently (comments, published rates) is stored anew."""
     folder.mkdir(parents=True, exist_ok=True)
     stored = folder / PLAN_FILE
-    if stored.is_file():
-        if parse_plan(stored.read_text()).digest != plan.digest:
-            raise ValueError(
-                f"{folder} holds the results of a different plan ({stored}); use another folder, "
-                "or the plan that made it"
-            )
-    else:
+    if stored.is_file() and parse_plan(stored.read_text()).digest != plan.digest:
+        raise ValueError(
+            f"{folder} holds the results of a different plan ({stored}); use another folder, or the plan that made it"
+        )
+    if not stored.is_file() or stored.read_text() != plan.source:
         stored.write_text(plan.source)
 
 

@@ -6,6 +6,8 @@ as a force history), the image size, how many expert episodes to record, the tra
 the policy's size and optimizer fields as ``--policy.<name>``) and the evaluation (episodes, seeds,
 which extra conditions). ``vocabulary`` names more tasks whose instructions the tokenizer learns, so
 that plans with different tasks train on the same token ids and their shared cells are the same runs.
+``[published]`` holds a paper's own success rates for some of the compared policies, which the report
+shows beside the plan's (they change nothing the plan computes).
 Every key is checked: an unknown key, task, variant or fusion is an error naming it.
 """
 
@@ -64,6 +66,14 @@ class Variant:
 
 
 @dataclass(frozen=True)
+class Published:
+    """Success rates a paper reports for compared policies of the plan, to show beside the plan's own."""
+
+    source: str  # where they come from (paper, table, set-up)
+    success: dict[str, dict[str, float]]  # task -> compared policy -> success rate in [0, 1]
+
+
+@dataclass(frozen=True)
 class Plan:
     name: str
     tasks: tuple[str, ...]
@@ -75,6 +85,7 @@ class Plan:
     record: RecordPlan = field(default_factory=RecordPlan)
     train: TrainPlan = field(default_factory=TrainPlan)
     eval: EvalPlan = field(default_factory=EvalPlan)
+    published: Published | None = field(default=None, compare=False, repr=False)  # not part of the digest
     source: str = field(default="", compare=False, repr=False)  # the TOML text
 
     @property
@@ -158,6 +169,7 @@ def parse_plan(text: str) -> Plan:
         vocabulary=tuple(_typed("vocabulary", data.get("vocabulary", []), list)),
         policy_type=_typed("policy_type", data.get("policy_type", "pi0_force"), str),
         image_size=_typed("image_size", data.get("image_size", 64), int),
+        published=_published(data["published"]) if "published" in data else None,
         source=text,
         **parts,
     )
@@ -195,6 +207,22 @@ def _variant(name: str, data: Any) -> Variant:
     return Variant(fusion=data["fusion"], force_adapter=options)
 
 
+def _published(data: Any) -> Published:
+    """The ``[published]`` table: ``source`` and ``[published.success]``, task -> {policy: rate}."""
+    if not isinstance(data, dict):
+        raise ValueError(f"plan: [published] must be a table, got {data!r}")
+    _check_keys("[published]", data, {"source", "success"})
+    for key in ("source", "success"):
+        if key not in data:
+            raise ValueError(f"plan: [published] must have {key!r}")
+    success = _typed("published.success", data["success"], dict)
+    for task, rates in success.items():
+        for policy, value in _typed(f"published.success.{task}", rates, dict).items():
+            if not 0 <= _typed(f"published.success.{task}.{policy}", value, float) <= 1:
+                raise ValueError(f"plan: published.success.{task}.{policy} must be a rate in [0, 1], got {value!r}")
+    return Published(source=_typed("published.source", data["source"], str), success=success)
+
+
 def _check_keys(where: str, data: dict, known: set[str]) -> None:
     unknown = sorted(set(data) - known)
     if unknown:
@@ -224,6 +252,12 @@ def _validate(plan: Plan) -> None:
             raise ValueError(
                 f"plan: unknown fusion {fusion!r}; fusions: {list(FUSIONS)}, variants: {sorted(plan.variants)}"
             )
+    for task, rates in (plan.published.success if plan.published else {}).items():
+        if task not in plan.tasks:
+            raise ValueError(f"plan: published.success names task {task!r}, not one of tasks {list(plan.tasks)}")
+        unknown = sorted(set(rates) - set(plan.fusions))
+        if unknown:
+            raise ValueError(f"plan: published.success.{task} names {unknown}, not in fusions {list(plan.fusions)}")
     if len(set(plan.tasks)) < len(plan.tasks) or len(set(plan.fusions)) < len(plan.fusions):
         raise ValueError(f"plan: tasks {list(plan.tasks)} and fusions {list(plan.fusions)} must not repeat")
     positive = {

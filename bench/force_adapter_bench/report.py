@@ -77,7 +77,10 @@ def render_markdown(plan: Plan, cells: dict, walls: dict[str, float], machine: d
 
 
 def _main_table(plan: Plan, cells: dict) -> list[str]:
-    head = ["policy", *(f"`{t}`" for t in plan.tasks), "average"]
+    """Success per task and policy with the average; then the published rates, if the plan has some."""
+    published = plan.published.success if plan.published else {}
+    reported = [t for t in plan.tasks if t in published]
+    head = ["policy", *(f"`{t}`" for t in plan.tasks), "average", *(f"published: `{t}`" for t in reported)]
     lines = [f"## Success rate, default variant ({plan.eval.episodes} episodes a cell, Wilson 95% interval)", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for fusion in plan.fusions:
@@ -88,7 +91,11 @@ def _main_table(plan: Plan, cells: dict) -> list[str]:
             k, n = sum(c["successes"] for c in done), sum(c["episodes"] for c in done)
             low, high = wilson_interval(k, n)
             average = f"{100 * k / n:.1f}% [{100 * low:.0f}-{100 * high:.0f}]"
-        lines.append(f"| {policy_name(plan, fusion)} | " + " | ".join(map(rate, row)) + f" | {average} |")
+        theirs = [f"{100 * published[t][fusion]:.0f}%" if fusion in published[t] else "-" for t in reported]
+        lines.append(f"| {policy_name(plan, fusion)} | " + " | ".join([*map(rate, row), average, *theirs]) + " |")
+    if reported:
+        lines += ["", f"Published: {plan.published.source}. Its set-up is not this benchmark's: compare the "
+                  "ordering of the policies, not the rates."]  # fmt: skip
     return [*lines, ""]
 
 

@@ -69,6 +69,9 @@ def test_a_folder_of_another_plan_is_refused(tmp_path):
     other = parse_plan(PLAN.source.replace('"none", ', ""))
     with pytest.raises(ValueError, match="holds the results of a different plan"):
         claim_folder(tmp_path, other)
+    annotated = parse_plan("# the same runs, told more\n" + PLAN.source)
+    claim_folder(tmp_path, annotated)  # what it computes is the same: its text replaces the stored one
+    assert (tmp_path / "plan.toml").read_text() == annotated.source
 
 
 def test_stages_run_after_what_they_need_and_at_most_jobs_at_once():

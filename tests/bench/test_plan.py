@@ -37,6 +37,15 @@ def test_the_ablations_plan_compares_every_fusion_with_the_paper_plans_runs_as_i
     assert ablations.eval.episodes >= 50 and ablations.eval.sensitivity
 
 
+def test_published_rates_are_read_and_leave_the_plans_digest_alone():
+    published = parse_plan(MINIMAL + '[published]\nsource = "a paper"\nsuccess = {press_pump = {fvlmoe = 0.8}}\n')
+    assert published.published.success == {"press_pump": {"fvlmoe": 0.8}} and published.published.source == "a paper"
+    assert published.digest == parse_plan(MINIMAL).digest  # the same runs: a folder of results stays the plan's
+    ablations = load_plan("ablations").published.success["insert_plug"]
+    assert ablations == {"none": 0.45, "linear_before_vlm": 0.55, "moe_before_vlm": 0.0, "concat_after_vlm": 0.6,
+                         "fvlmoe": 0.8}  # fmt: skip
+
+
 def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_generalization():
     plan = parse_plan(MINIMAL + "[eval]\ngeneralization = true\nnoisy_sensor = {force_noise = 0.5}\n")
     assert plan.conditions("press_pump", "none") == [NOMINAL, "variant_high", "variant_occluded", NOISY_SENSOR]
@@ -70,6 +79,10 @@ def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_general
         ),
         (MINIMAL + '[variants.fvlmoe]\nfusion = "fvlmoe"\n', "variant 'fvlmoe' has a fusion's name"),
         ('name = "t"\ntasks = ["press_pump"]\nfusions = ["h"]\n', r"unknown fusion 'h'; fusions: .*variants: \[\]"),
+        (MINIMAL + '[published]\nsource = "p"\n', r"\[published\] must have 'success'"),
+        (MINIMAL + '[published]\nsource = "p"\nsuccess = {insert_plug = {none = 0.4}}\n', "names task 'insert_plug'"),
+        (MINIMAL + '[published]\nsource = "p"\nsuccess = {press_pump = {film = 0.4}}\n', r"names \['film'\]"),
+        (MINIMAL + '[published]\nsource = "p"\nsuccess = {press_pump = {none = 45}}\n', "rate in \\[0, 1\\], got 45"),
     ],
 )
 def test_bad_plans_are_refused_naming_the_field(text, message):

@@ -116,3 +116,14 @@ def test_equal_successes_are_ranked_as_a_tie():
               cell("press_pump", "fvlmoe", "nominal", 1))}  # fmt: skip
     text = render_markdown(plan, cells, {}, {"cpu": "x", "cores": 2, "python": "3.12"})
     assert "- `press_pump`: state_concat (25%) = fvlmoe (25%) > none (0%); fvlmoe and none intervals overlap" in text
+
+
+def test_published_rates_stand_beside_the_plans_own_with_their_source():
+    plan = parse_plan(
+        PLAN.source + '[published]\nsource = "A paper, Table 2"\nsuccess = {press_pump = {fvlmoe = 0.8}}\n'
+    )
+    cells = {("press_pump", "fvlmoe", "nominal"): cell("press_pump", "fvlmoe", "nominal", 4)}
+    text = render_markdown(plan, cells, {}, {"cpu": "x", "cores": 2, "python": "3.12"})
+    assert "| policy | `press_pump` | average | published: `press_pump` |" in text
+    assert "| pi0 + FVLMoE (ForceVLA) | 100% [51-100] | 100.0% [51-100] | 80% |" in text
+    assert "| pi0 (no force) | - | - | - |" in text and "Published: A paper, Table 2." in text
