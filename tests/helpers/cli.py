@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import shutil
@@ -10,9 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager, suppress
+from contextlib import suppress
 from pathlib import Path
 
 import torch
@@ -104,20 +101,10 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-@contextmanager
-def one_at_a_time(name: str) -> Iterator[None]:
-    """Hold the machine-wide lock ``name``: pytest's other worker, or another run of the suite, waits its turn."""
-    with open(Path(tempfile.gettempdir()) / f"force-adapter-tests-{name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        yield
-
-
 def accelerate_launch(train: list[str], cwd: Path) -> str:
     """``train`` (a ``lerobot-train`` argv) as two CPU processes under ``accelerate launch``: its log.
-
-    One launch at a time on the machine, so that two runs' gloo groups never meet on a port."""
-    with one_at_a_time("accelerate-launch"):
-        launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
-                  f"--main_process_port={free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
-                  "-m", "lerobot.scripts.lerobot_train", *train[1:]]  # fmt: skip
-        return run(launch, cwd)
+    The ranks run LeRobot's training through ``ddp_train``, which spares them a teardown deadlock."""
+    launch = [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
+              f"--main_process_port={free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
+              "-m", "ddp_train", *train[1:]]  # fmt: skip
+    return run(launch, cwd)

@@ -1,14 +1,13 @@
-"""The CLI runner the integration tests share: a stuck run fails with its stacks, launches take turns."""
+"""The CLI runner the integration tests share: a stuck run fails with its stacks and leaves nothing behind."""
 
 from __future__ import annotations
 
 import os
 import sys
-import threading
 import time
 
 import pytest
-from cli import one_at_a_time, run
+from cli import run
 
 
 def test_a_run_past_its_time_fails_with_where_it_was_stuck_and_leaves_no_process(tmp_path):
@@ -31,21 +30,3 @@ def test_a_run_past_its_time_fails_with_where_it_was_stuck_and_leaves_no_process
         for _ in range(50):
             os.kill(child, 0)
             time.sleep(0.1)
-
-
-def test_one_at_a_time_makes_the_second_holder_wait_for_the_first():
-    events: list[str] = []
-
-    def hold(name: str) -> None:
-        with one_at_a_time("runner-test"):
-            events.append(f"{name} in")
-            time.sleep(0.3)
-            events.append(f"{name} out")
-
-    threads = [threading.Thread(target=hold, args=(name,)) for name in ("a", "b")]
-    for thread in threads:
-        thread.start()
-        time.sleep(0.05)
-    for thread in threads:
-        thread.join()
-    assert events == ["a in", "a out", "b in", "b out"]
