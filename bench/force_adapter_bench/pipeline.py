@@ -71,9 +71,11 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
     tokenize = untrained and not _finished(layout, "tokenizer")
     tokenizer = (lambda: _tokenizer(plan, layout, runner)) if tokenize else None
     stages.append(Stage("tokenizer", tokenizer, tuple(records)))
-    # Task by task: its trainings, then its nominal evaluations, then the others, which the scheduler
-    # prefers (in list order) to the next task's trainings: a task's comparison lands early.
+    # Task by task, each training followed by its nominal evaluation, which the scheduler prefers (in
+    # list order) to the task's next trainings: each policy's headline cell lands as soon as it can (on a
+    # machine that may not outlive the run). The task's other conditions follow, then the next task.
     for task in plan.tasks:
+        mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
         for fusion in (f for f in plan.fusions if (task, f) in trains):
             needs = (f"record/{task}", "tokenizer")
             if plan.force_windows(fusion) != (1, 0):
@@ -86,8 +88,8 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
             if (task, fusion) in untrained:
                 work = lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)
             stages.append(Stage(f"train/{task}/{fusion}", work, needs=needs))
-        mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
-        stages += sorted(mine, key=lambda stage: not stage.name.endswith(f"/{NOMINAL}"))  # stable: plan order
+            stages += [stage for stage in mine if stage.name == f"eval/{task}/{fusion}/{NOMINAL}"]
+        stages += [stage for stage in mine if not stage.name.endswith(f"/{NOMINAL}")]
     return stages
 
 

@@ -46,6 +46,9 @@ def worker(rank: int, folder: str) -> None:
         assert out.stats.tokens_per_expert.tolist() == [6 if e == rank else 0 for e in range(EXPERTS)]
         out.output.sum().backward()
     torch.save({n: p.grad.clone() for n, p in moe.named_parameters()}, f"{folder}/grads_{rank}.pt")
+    # The reducer goes first, while the group is still registered, so that the group's last reference
+    # is not dropped inside the reducer's destructor (a deadlock: see tests/helpers/ddp_train.py).
+    del ddp
     dist.destroy_process_group()
 
 
