@@ -3,8 +3,9 @@
 LeRobot's training ends with a barrier, then ``destroy_process_group``; the DDP reducer then holds the
 last reference to the gloo process group, and frees it when ``train`` returns. With torch 2.11 that
 free runs with the GIL held and joins gloo's worker thread, which may still be freeing the barrier's
-tensors and needs the GIL: the rank hangs after its run is done (seen in the suite, about once in a
-few runs on a loaded machine; pytorch/pytorch#56297 is the upstream audit of such destructors). Here
+tensors and needs the GIL: the rank hangs after its run is done (once in 5 CI runs, and once in 9
+runs of the two DDP tests side by side here; pytorch/pytorch#56297 is the upstream audit of such
+destructors). Here
 each destroyed group is kept alive to the end and the process leaves with ``os._exit``, so that
 destructor never runs. Everything before that is LeRobot's ``lerobot-train`` unchanged.
 """

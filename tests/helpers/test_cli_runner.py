@@ -13,7 +13,7 @@ from cli import run
 def test_a_run_past_its_time_fails_with_where_it_was_stuck_and_leaves_no_process(tmp_path):
     pid_file = tmp_path / "child.pid"
     stuck = (
-        "import os, subprocess, sys, time\n"
+        "import subprocess, sys, time\n"
         "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(600)'])\n"
         f"open({str(pid_file)!r}, 'w').write(str(child.pid))\n"
         "def wait_for_the_peer():\n"
