@@ -37,11 +37,12 @@ def claim_folder(folder: Path, plan: Plan) -> None:
     computes the same (same digest) but reads differently (comments, published rates) is stored anew."""
     folder.mkdir(parents=True, exist_ok=True)
     stored = folder / PLAN_FILE
-    if stored.is_file() and parse_plan(stored.read_text()).digest != plan.digest:
+    text = stored.read_text() if stored.is_file() else None
+    if text is not None and parse_plan(text).digest != plan.digest:
         raise ValueError(
             f"{folder} holds the results of a different plan ({stored}); use another folder, or the plan that made it"
         )
-    if not stored.is_file() or stored.read_text() != plan.source:
+    if text != plan.source:
         stored.write_text(plan.source)
 
 

@@ -5,9 +5,9 @@ last reference to the gloo process group, and frees it when ``train`` returns. W
 free runs with the GIL held and joins gloo's worker thread, which may still be freeing the barrier's
 tensors and needs the GIL: the rank hangs after its run is done (once in 5 CI runs, and once in 9
 runs of the two DDP tests side by side here; pytorch/pytorch#56297 is the upstream audit of such
-destructors). Here
-each destroyed group is kept alive to the end and the process leaves with ``os._exit``, so that
-destructor never runs. Everything before that is LeRobot's ``lerobot-train`` unchanged.
+destructors). Here each destroyed group is kept alive to the end and the process leaves with
+``os._exit``, so that destructor never runs. Everything before that is LeRobot's ``lerobot-train``
+unchanged.
 """
 
 from __future__ import annotations
