@@ -73,8 +73,8 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
     tokenizer = (lambda: _tokenizer(plan, layout, runner)) if tokenize else None
     stages.append(Stage("tokenizer", tokenizer, tuple(records)))
     # Task by task, each training followed by its nominal evaluation, which the scheduler prefers (in
-    # list order) to the next trainings: each policy's headline cell lands as soon as it can (on a machine
-    # that may not outlive the run). Every task's other conditions come after all the headline cells.
+    # list order) to the task's next trainings: each policy's headline cell lands as soon as it can (on a
+    # machine that may not outlive the run). The task's other conditions follow, then the next task.
     for task in plan.tasks:
         mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
         for fusion in (f for f in plan.fusions if (task, f) in trains):
@@ -90,7 +90,8 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
                 work = lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)
             stages.append(Stage(f"train/{task}/{fusion}", work, needs=needs))
             stages += [stage for stage in mine if stage.name == f"eval/{task}/{fusion}/{NOMINAL}"]
-    return stages + [stage for stage in evals if not stage.name.endswith(f"/{NOMINAL}")]
+        stages += [stage for stage in mine if not stage.name.endswith(f"/{NOMINAL}")]
+    return stages
 
 
 def _finished(layout: Layout, stage: str) -> bool:

@@ -26,10 +26,10 @@ def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
     names = [s.name for s in stages]
     for stage in stages:  # dependency order
         assert all(names.index(n) < names.index(stage.name) for n in stage.needs)
-    # a policy's nominal cell is preferred to the next training; other conditions come after every training
+    # a policy's nominal cell is preferred to the task's next training, its other conditions come after
     assert names.index("eval/press_pump/none/nominal") < names.index("train/press_pump/fvlmoe")
-    assert names.index("eval/press_pump/fvlmoe/nominal") < names.index("train/wipe_board/none")
-    assert names.index("eval/wipe_board/fvlmoe/nominal") < names.index("eval/press_pump/fvlmoe/force_zero")
+    assert names.index("eval/press_pump/fvlmoe/nominal") < names.index("eval/press_pump/fvlmoe/force_zero")
+    assert names.index("eval/press_pump/fvlmoe/force_replay") < names.index("train/wipe_board/none")
     for condition in ("nominal", "force_zero", "force_replay"):
         path = layout.cell_result("wipe_board", "fvlmoe", condition)
         path.parent.mkdir(parents=True, exist_ok=True)
