@@ -151,9 +151,10 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
         argv = None
     elif checkpoint.is_dir():
         argv = commands.resume_argv(layout, task, fusion)
-    else:
-        if folder.exists():  # started but never checkpointed: lerobot-train refuses an existing folder
+    else:  # a segment that never checkpointed left nothing: neither its folder nor its time carries over
+        if folder.exists():  # lerobot-train refuses an existing folder
             shutil.rmtree(folder)
+        spent = 0.0
         argv = commands.train_argv(plan, layout, task, fusion, device)
     start = time.perf_counter()
     partial.parent.mkdir(parents=True, exist_ok=True)

@@ -154,10 +154,14 @@ def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_fin
     marker = layout.stage_record("train/press_pump/none")
 
     layout.train_dir("press_pump", "none").mkdir(parents=True)  # started, never checkpointed
+    partial = marker.with_suffix(".partial.json")
+    partial.parent.mkdir(parents=True)
+    partial.write_text(json.dumps({"wall_s": 500.0}))
     runner = FakeRunner(layout, reach=2)
     with pytest.raises(StageFailed, match="ended at step 2, not 4"):
         pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
     assert "--steps=4" in runner.argvs[0] and not marker.exists()
+    assert json.loads(partial.read_text())["wall_s"] < 500  # the lost segment's time is not carried over
 
     runner = FakeRunner(layout, reach=4)
     pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
@@ -178,6 +182,7 @@ def test_a_training_segment_killed_outright_still_counts_until_its_log_was_last_
     monkeypatch.setattr(pipeline, "_parameters", lambda checkpoint: 7)
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 4\n')
     layout = Layout(tmp_path / "o", tmp_path / "r")
+    checkpoint(layout, 2)  # the killed segment's last checkpoint, which the next one resumes
     stage = "train/press_pump/none"
     partial = layout.stage_record(stage).with_suffix(".partial.json")
     partial.parent.mkdir(parents=True)
