@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from .machine import describe
-from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, READS_FORCE, Plan
+from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, Plan
 from .stats import intervals_overlap, wilson_interval
 
 FUSION_NAMES = {
@@ -122,14 +122,14 @@ def _ordering(plan: Plan, cells: dict) -> list[str]:
 def _sensitivity(plan: Plan, cells: dict) -> list[str]:
     rows = []
     for task in plan.tasks:
-        for fusion in (f for f in plan.fusions if f in READS_FORCE):
+        for fusion in (f for f in plan.fusions if FORCE_ZERO in plan.conditions(task, f)):
             nominal = cells.get((task, fusion, NOMINAL))
             if nominal is None:
                 continue
             zero, replay = cells.get((task, fusion, FORCE_ZERO)), cells.get((task, fusion, FORCE_REPLAY))
             verdict = sensitivity_verdict(nominal, zero, replay)
             rows.append(f"| `{task}` | {fusion} | {rate(nominal)} | {rate(zero)} | {rate(replay)} | {verdict} |")
-    if not rows or not plan.eval.sensitivity:
+    if not rows:
         return []
     return [
         "## Force sensitivity: the same evaluation with the force reading zeroed, or replaced by another episode's",

@@ -127,3 +127,17 @@ def test_published_rates_stand_beside_the_plans_own_with_their_source():
     assert "| policy | `press_pump` | average | published: `press_pump` |" in text
     assert "| pi0 + FVLMoE (ForceVLA) | 100% [51-100] | 100.0% [51-100] | 80% |" in text
     assert "| pi0 (no force) | - | - | - |" in text and "Published: A paper, Table 2." in text
+
+
+def test_a_variant_of_a_force_reading_fusion_has_its_sensitivity_row():
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "history"]\n[eval]\nepisodes = 4\n'
+        'sensitivity = true\n[variants.history]\nfusion = "fvlmoe"\nforce_adapter = { force_history = 4 }\n'
+    )
+    cells = {(c["task"], c["fusion"], c["condition"]): c for c in
+             (cell("press_pump", "none", "nominal", 0), cell("press_pump", "history", "nominal", 4),
+              cell("press_pump", "history", "force_zero", 0), cell("press_pump", "history", "force_replay", 1))}  # fmt: skip
+    text = render_markdown(plan, cells, {}, {"cpu": "x", "cores": 2, "python": "3.12"})
+    sensitivity = text.split("## Force sensitivity")[1].split("\n## ")[0]
+    assert "| `press_pump` | history | 100% [51-100] | 0% [0-49] | 25% [5-70] | uses force |" in sensitivity
+    assert "| `press_pump` | none |" not in sensitivity  # pi0 without force has nothing to zero
