@@ -58,6 +58,8 @@ def sensitivity_verdict(nominal: dict, zero: dict | None, replay: dict | None) -
     if not perturbed:
         return "not measured"
     worst = min(perturbed, key=lambda c: c["success_rate"])
+    if nominal["successes"] == 0:
+        return "not measurable: the policy does not succeed with the force either"
     if all(c["success_rate"] >= nominal["success_rate"] for c in perturbed):
         return "**not using force**: success does not drop without it"
     if not intervals_overlap(tuple(worst["wilson95"]), tuple(nominal["wilson95"])):

@@ -61,6 +61,8 @@ def test_the_verdict_says_when_a_policy_does_not_use_force():
     assert sensitivity_verdict(nominal, cell("p", "fvlmoe", "z", 19, 20), None).startswith(
         "inconclusive: success drops by 5"
     )
+    failing = cell("p", "fvlmoe", "nominal", 0, 20)  # nothing to lose: no verdict either way
+    assert sensitivity_verdict(failing, cell("p", "fvlmoe", "z", 0, 20), None).startswith("not measurable")
 
 
 def test_the_report_renders_the_tables_and_the_plots(tmp_path):
