@@ -57,9 +57,9 @@ def sensitivity_verdict(nominal: dict, zero: dict | None, replay: dict | None) -
     perturbed = [c for c in (zero, replay) if c is not None]
     if not perturbed:
         return "not measured"
-    worst = min(perturbed, key=lambda c: c["success_rate"])
     if nominal["successes"] == 0:
         return "not measurable: the policy does not succeed with the force either"
+    worst = min(perturbed, key=lambda c: c["success_rate"])
     if all(c["success_rate"] >= nominal["success_rate"] for c in perturbed):
         return "**not using force**: success does not drop without it"
     if not intervals_overlap(tuple(worst["wilson95"]), tuple(nominal["wilson95"])):
