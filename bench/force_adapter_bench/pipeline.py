@@ -146,15 +146,15 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     stage = f"train/{task}/{fusion}"
     folder, checkpoint = layout.train_dir(task, fusion), layout.checkpoint(task, fusion)
     partial = layout.stage_record(stage).with_suffix(".partial.json")
-    spent = _time_spent(partial, layout.log(stage))
+    # earlier segments count only through a checkpoint they left: one that never checkpointed left nothing
+    spent = _time_spent(partial, layout.log(stage)) if checkpoint.is_dir() else 0.0
     if trained_steps(checkpoint) == plan.train.steps:  # finished, but cut off before its marker was written
         argv = None
     elif checkpoint.is_dir():
         argv = commands.resume_argv(layout, task, fusion)
-    else:  # a segment that never checkpointed left nothing: neither its folder nor its time carries over
-        if folder.exists():  # lerobot-train refuses an existing folder
+    else:
+        if folder.exists():  # started but never checkpointed: lerobot-train refuses an existing folder
             shutil.rmtree(folder)
-        spent = 0.0
         argv = commands.train_argv(plan, layout, task, fusion, device)
     start = time.perf_counter()
     partial.parent.mkdir(parents=True, exist_ok=True)
