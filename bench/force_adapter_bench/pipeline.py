@@ -74,10 +74,12 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
     stages.append(Stage("tokenizer", tokenizer, tuple(records)))
     # Task by task, each training followed by its nominal evaluation, which the scheduler prefers (in
     # list order) to the task's next trainings: each policy's headline cell lands as soon as it can (on a
-    # machine that may not outlive the run). The task's other conditions follow, then the next task.
+    # machine that may not outlive the run). Trainings whose nominal cell is missing go before those
+    # retrained only for other conditions (on a fresh machine). The task's other conditions follow.
     for task in plan.tasks:
         mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
-        for fusion in (f for f in plan.fusions if (task, f) in trains):
+        fusions = [f for f in plan.fusions if (task, f) in trains]
+        for fusion in sorted(fusions, key=lambda f, t=task: layout.cell_result(t, f, NOMINAL).is_file()):
             needs = (f"record/{task}", "tokenizer")
             if plan.force_windows(fusion) != (1, 0):
                 windows = f"windows/{task}/{fusion}"

@@ -39,6 +39,18 @@ def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
     assert {"record/wipe_board", "tokenizer", "train/wipe_board/none"} <= set(left)
 
 
+def test_trainings_a_missing_nominal_cell_needs_go_before_those_retrained_for_other_conditions(tmp_path):
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["state_concat", "fvlmoe"]\n')
+    layout = Layout(tmp_path / "o", tmp_path / "r")
+    path = layout.cell_result("press_pump", "state_concat", "nominal")  # kept from an earlier machine
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("{}")
+    names = [s.name for s in build_stages(plan, layout, ProcessRunner({}), "cpu") if s.has_work]
+    assert "eval/press_pump/state_concat/nominal" not in names and "train/press_pump/state_concat" in names
+    assert names.index("eval/press_pump/fvlmoe/nominal") < names.index("train/press_pump/state_concat")
+    assert names.index("train/press_pump/state_concat") < names.index("eval/press_pump/state_concat/force_zero")
+
+
 def test_when_every_training_is_finished_only_evaluations_and_replay_recordings_run(tmp_path):
     layout = Layout(tmp_path / "o", tmp_path / "r")
     for task, fusion in [(t, f) for t in PLAN.tasks for f in PLAN.fusions]:
