@@ -72,10 +72,11 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
     tokenize = untrained and not _finished(layout, "tokenizer")
     tokenizer = (lambda: _tokenizer(plan, layout, runner)) if tokenize else None
     stages.append(Stage("tokenizer", tokenizer, tuple(records)))
-    # Task by task, each training followed by its nominal evaluation, which the scheduler prefers (in
-    # list order) to the task's next trainings: each policy's headline cell lands as soon as it can (on a
-    # machine that may not outlive the run). Trainings whose nominal cell is missing go before those
-    # retrained only for other conditions (on a fresh machine). The task's other conditions follow.
+    # Task by task, each training followed by its evaluations (nominal first), which the scheduler
+    # prefers (in list order) to the task's next trainings: a policy's cells land while its checkpoint
+    # exists, on a machine that may not outlive the run (a lost checkpoint costs a training, an evaluation
+    # a few minutes). Trainings whose nominal cell is missing go before those retrained only for other
+    # conditions (on a fresh machine, where the result files are all that was kept).
     for task in plan.tasks:
         mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
         fusions = [f for f in plan.fusions if (task, f) in trains]
@@ -91,8 +92,7 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
             if (task, fusion) in untrained:
                 work = lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)
             stages.append(Stage(f"train/{task}/{fusion}", work, needs=needs))
-            stages += [stage for stage in mine if stage.name == f"eval/{task}/{fusion}/{NOMINAL}"]
-        stages += [stage for stage in mine if not stage.name.endswith(f"/{NOMINAL}")]
+            stages += [stage for stage in mine if stage.name.startswith(f"eval/{task}/{fusion}/")]
     return stages
 
 

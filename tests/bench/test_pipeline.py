@@ -26,7 +26,7 @@ def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
     names = [s.name for s in stages]
     for stage in stages:  # dependency order
         assert all(names.index(n) < names.index(stage.name) for n in stage.needs)
-    # a policy's nominal cell is preferred to the task's next training, its other conditions come after
+    # a policy's cells, nominal first, are preferred to the task's next training
     assert names.index("eval/press_pump/none/nominal") < names.index("train/press_pump/fvlmoe")
     assert names.index("eval/press_pump/fvlmoe/nominal") < names.index("eval/press_pump/fvlmoe/force_zero")
     assert names.index("eval/press_pump/fvlmoe/force_replay") < names.index("train/wipe_board/none")
@@ -39,7 +39,7 @@ def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
     assert {"record/wipe_board", "tokenizer", "train/wipe_board/none"} <= set(left)
 
 
-def test_trainings_a_missing_nominal_cell_needs_go_before_those_retrained_for_other_conditions(tmp_path):
+def test_a_policys_cells_land_before_the_next_training_and_missing_nominal_cells_train_first(tmp_path):
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["state_concat", "fvlmoe"]\n')
     layout = Layout(tmp_path / "o", tmp_path / "r")
     path = layout.cell_result("press_pump", "state_concat", "nominal")  # kept from an earlier machine
@@ -47,7 +47,8 @@ def test_trainings_a_missing_nominal_cell_needs_go_before_those_retrained_for_ot
     path.write_text("{}")
     names = [s.name for s in build_stages(plan, layout, ProcessRunner({}), "cpu") if s.has_work]
     assert "eval/press_pump/state_concat/nominal" not in names and "train/press_pump/state_concat" in names
-    assert names.index("eval/press_pump/fvlmoe/nominal") < names.index("train/press_pump/state_concat")
+    # fvlmoe's training and all its cells go first: state_concat is retrained only for its other conditions
+    assert names.index("eval/press_pump/fvlmoe/force_replay") < names.index("train/press_pump/state_concat")
     assert names.index("train/press_pump/state_concat") < names.index("eval/press_pump/state_concat/force_zero")
 
 
