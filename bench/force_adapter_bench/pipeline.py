@@ -15,6 +15,7 @@ starts again from nothing, a training continues from its last checkpoint.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import time
@@ -169,7 +170,8 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     step = trained_steps(checkpoint)
     if step != plan.train.steps:
         raise StageFailed(f"{stage} ended at step {step}, not {plan.train.steps}; see {layout.log(stage)}")
-    _mark(layout, stage, wall_s=spent + time.perf_counter() - start, steps=step, parameters=_parameters(checkpoint))
+    _mark(layout, stage, wall_s=spent + time.perf_counter() - start, steps=step, parameters=_parameters(checkpoint),
+          checkpoint_sha256=file_sha256(checkpoint / "model.safetensors"))  # fmt: skip
     partial.unlink()
 
 
@@ -188,6 +190,15 @@ def trained_steps(checkpoint: Path) -> int | None:
     """The step of a lerobot-train checkpoint (``.../checkpoints/<step>/pretrained_model``), None if absent."""
     state = checkpoint.parent / "training_state" / "training_step.json"
     return json.loads(state.read_text())["step"] if state.is_file() else None
+
+
+def file_sha256(path: Path) -> str:
+    """A file's SHA-256: which trained weights a cell evaluated (a retraining may not reproduce them)."""
+    digest = hashlib.sha256()
+    with path.open("rb") as file:
+        while block := file.read(1 << 20):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def _parameters(checkpoint: Path) -> int:
@@ -214,7 +225,8 @@ def _evaluate(
     train = json.loads(layout.stage_record(f"train/{task}/{fusion}").read_text())
     result = {
         "task": task, "fusion": fusion, "condition": condition, **summary,
-        "parameters": train["parameters"], "train_wall_s": train["wall_s"], "eval_wall_s": time.perf_counter() - start,
+        "parameters": train["parameters"], "checkpoint_sha256": train.get("checkpoint_sha256"),
+        "train_wall_s": train["wall_s"], "eval_wall_s": time.perf_counter() - start,
         "video": _keep_video(folder, layout, stage),
     }  # fmt: skip
     path = layout.cell_result(task, fusion, condition)

@@ -68,6 +68,14 @@ def sensitivity_verdict(nominal: dict, zero: dict | None, replay: dict | None) -
     return f"inconclusive: success drops by {drop:.0f} points, within the intervals"
 
 
+def same_training(a: dict, b: dict) -> bool:
+    """Whether two cells evaluated one training's weights: by the checkpoint's digest, or, for cells
+    written before digests were kept, by the training's wall time (read from its one marker)."""
+    if a.get("checkpoint_sha256") and b.get("checkpoint_sha256"):
+        return a["checkpoint_sha256"] == b["checkpoint_sha256"]
+    return a["train_wall_s"] == b["train_wall_s"]
+
+
 def render_markdown(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> str:
     lines = [f"# force-adapter-bench: plan `{plan.name}`", ""]
     finished, total = sum(cell in cells for cell in plan.cells()), len(plan.cells())
@@ -130,13 +138,20 @@ def _sensitivity(plan: Plan, cells: dict) -> list[str]:
                 continue
             zero, replay = cells.get((task, fusion, FORCE_ZERO)), cells.get((task, fusion, FORCE_REPLAY))
             verdict = sensitivity_verdict(nominal, zero, replay)
+            if any(c is not None and not same_training(c, nominal) for c in (zero, replay)):
+                verdict += " (retrained*)"
             rows.append(f"| `{task}` | {fusion} | {rate(nominal)} | {rate(zero)} | {rate(replay)} | {verdict} |")
     if not rows:
         return []
+    retrained = [
+        "", "*Retrained: the zeroed or replayed cells evaluated another training of the same plan and seed (the "
+        "nominal cell's checkpoint was lost with its machine), so they compare with the nominal cell only as far "
+        "as training reproduces.",
+    ] if any(row.endswith("(retrained*) |") for row in rows) else []  # fmt: skip
     return [
         "## Force sensitivity: the same evaluation with the force reading zeroed, or replaced by another episode's",
         "", "| task | policy | force | zeroed | another episode's | verdict |", "|---|---|---|---|---|---|",
-        *rows, "",
+        *rows, *retrained, "",
     ]  # fmt: skip
 
 

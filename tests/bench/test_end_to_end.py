@@ -1,6 +1,7 @@
 """A tiny plan through the real CLIs: record, tokenizer, lerobot-train, lerobot-eval, report; then resume."""
 
 import csv
+import hashlib
 import json
 import shutil
 import subprocess
@@ -8,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from force_adapter_bench.commands import Layout
 
 BIN = Path(sys.executable).parent
 TINY = """
@@ -73,6 +75,9 @@ def test_a_tiny_plan_runs_end_to_end_and_resumes_without_recomputing(tiny_run):
     assert cell["episodes"] == 2 and cell["seeds"] == [100_000, 100_001] and cell["max_peak_force"] >= 0
     none = json.loads((results / "cells" / "press_pump__none__nominal.json").read_text())
     assert cell["parameters"] > none["parameters"] > 0 and (results / cell["video"]).stat().st_size > 0
+    weights = Layout(tmp_path / "out", results).checkpoint("press_pump", "fvlmoe") / "model.safetensors"
+    zero = json.loads((results / "cells" / "press_pump__fvlmoe__force_zero.json").read_text())
+    assert cell["checkpoint_sha256"] == zero["checkpoint_sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
     report = (results / "report.md").read_text()
     assert "| pi0 (no force) |" in report and "Force sensitivity" in report and (results / "success_rate.png").is_file()
     assert "success rate, 2 episodes a cell" in out and "report: " in out

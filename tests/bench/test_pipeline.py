@@ -1,5 +1,6 @@
 """What a run does: only the stages unfinished cells need, in dependency order, refusing another plan's folder."""
 
+import hashlib
 import json
 import os
 import threading
@@ -153,6 +154,7 @@ def checkpoint(layout, step):
     (folder / f"{step:06d}" / "training_state").mkdir(parents=True, exist_ok=True)
     (folder / f"{step:06d}" / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
     (folder / f"{step:06d}" / "pretrained_model").mkdir(exist_ok=True)
+    (folder / f"{step:06d}" / "pretrained_model" / "model.safetensors").write_bytes(b"weights at %d" % step)
     if (folder / "last").is_symlink():
         (folder / "last").unlink()
     (folder / "last").symlink_to(f"{step:06d}")
@@ -182,6 +184,7 @@ def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_fin
                                    "--resume=true"]  # fmt: skip
     done = json.loads(marker.read_text())
     assert done["steps"] == 4 and done["parameters"] == 7 and done["wall_s"] >= 0
+    assert done["checkpoint_sha256"] == hashlib.sha256(b"weights at 4").hexdigest()
 
     marker.unlink()  # finished but cut off before the marker: nothing is run again
     runner = FakeRunner(layout, reach=None)

@@ -143,3 +143,17 @@ def test_a_variant_of_a_force_reading_fusion_has_its_sensitivity_row():
     sensitivity = text.split("## Force sensitivity")[1].split("\n## ")[0]
     assert "| `press_pump` | history | 100% [51-100] | 0% [0-49] | 25% [5-70] | uses force |" in sensitivity
     assert "| `press_pump` | none |" not in sensitivity  # pi0 without force has nothing to zero
+
+
+def test_sensitivity_cells_of_another_training_are_marked_as_retrained():
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["fvlmoe"]\n[eval]\nepisodes = 4\n')
+    nominal = cell("press_pump", "fvlmoe", "nominal", 4)  # written before digests were kept
+    zero = cell("press_pump", "fvlmoe", "force_zero", 0)
+    cells = {("press_pump", "fvlmoe", "nominal"): nominal, ("press_pump", "fvlmoe", "force_zero"): zero}
+    info = {"cpu": "x", "cores": 2, "python": "3.12"}
+    assert "(retrained*)" not in render_markdown(plan, cells, {}, info)  # one marker's wall time
+    zero.update(train_wall_s=75.0, checkpoint_sha256="b" * 64)
+    text = render_markdown(plan, cells, {}, info)
+    assert "| uses force (retrained*) |" in text and "*Retrained: the zeroed or replayed cells" in text
+    nominal["checkpoint_sha256"] = "b" * 64  # the retraining reproduced the weights: the same model
+    assert "(retrained*)" not in render_markdown(plan, cells, {}, info)
