@@ -262,16 +262,19 @@ def plot(plan: Plan, cells: dict, folder: Path) -> list[Path]:
 
 def stage_walls(stages: Path, cells: dict) -> dict[str, float]:
     """Wall seconds per stage: recordings and the tokenizer from their markers under ``stages`` (if this
-    machine ran them), trainings and evaluations from the cells' result files (which are kept)."""
+    machine ran them), trainings and evaluations from the cells' result files (which are kept). A policy
+    trained again for some of its cells counts both trainings."""
     walls = {}
     for marker in sorted(stages.glob("*.json")) if stages.is_dir() else []:
         name = marker.name.removesuffix(".json").replace("__", "/")
         if name.startswith(("record/", "tokenizer")):
             walls[name] = json.loads(marker.read_text())["wall_s"]
+    trainings: dict[str, dict[str | float, float]] = {}
     for (task, fusion, condition), cell in sorted(cells.items()):
-        walls[f"train/{task}/{fusion}"] = cell["train_wall_s"]
+        training = cell.get("checkpoint_sha256") or cell["train_wall_s"]  # see same_training
+        trainings.setdefault(f"train/{task}/{fusion}", {})[training] = cell["train_wall_s"]
         walls[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
-    return walls
+    return walls | {name: sum(runs.values()) for name, runs in trainings.items()}
 
 
 def write_report(plan: Plan, results: Path, stages: Path) -> Path:

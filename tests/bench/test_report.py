@@ -5,7 +5,7 @@ import json
 import pytest
 from force_adapter_bench.cells import summarize_eval
 from force_adapter_bench.plan import parse_plan
-from force_adapter_bench.report import load_cells, render_markdown, sensitivity_verdict, write_report
+from force_adapter_bench.report import load_cells, render_markdown, sensitivity_verdict, stage_walls, write_report
 from force_adapter_bench.stats import wilson_interval
 
 PLAN = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n[eval]\nepisodes = 4\n')
@@ -157,3 +157,12 @@ def test_sensitivity_cells_of_another_training_are_marked_as_retrained():
     assert "| uses force (retrained*) |" in text and "*Retrained: the zeroed or replayed cells" in text
     nominal["checkpoint_sha256"] = "b" * 64  # the retraining reproduced the weights: the same model
     assert "(retrained*)" not in render_markdown(plan, cells, {}, info)
+
+
+def test_a_policy_trained_twice_counts_both_trainings_wall_time(tmp_path):
+    first = cell("press_pump", "fvlmoe", "nominal", 4, train_wall_s=60.0)
+    again = cell("press_pump", "fvlmoe", "force_zero", 0, train_wall_s=75.0, checkpoint_sha256="b" * 64)
+    replay = cell("press_pump", "fvlmoe", "force_replay", 0, train_wall_s=75.0, checkpoint_sha256="b" * 64)
+    cells = {(c["task"], c["fusion"], c["condition"]): c for c in (first, again, replay)}
+    walls = stage_walls(tmp_path / "no-stages", cells)
+    assert walls["train/press_pump/fvlmoe"] == 135.0 and walls["eval/press_pump/fvlmoe/force_zero"] == 6.0
