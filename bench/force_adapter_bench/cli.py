@@ -55,6 +55,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         plan = load_plan(args.plan)
         output = args.output or Path("outputs") / "bench" / plan.name
         layout = Layout(output=output.resolve(), results=(args.results or output / "results").resolve())
+        if args.command == "report" and not any((layout.results / "cells").glob("*.json")):
+            raise ValueError(f"no finished cells in {layout.results / 'cells'}: run the plan first, or give "
+                             "--results the folder that holds its cells")  # fmt: skip
         claim_folder(layout.output, plan)
         claim_folder(layout.results, plan)
         if args.command == "run" and args.jobs < 1:
@@ -109,7 +112,9 @@ def print_summary(plan, layout: Layout, report: Path) -> None:
     print(" " * (width + 2) + "".join(f"{t:>22}" for t in plan.tasks))
     for fusion in plan.fusions:
         print(f"{fusion:<{width + 2}}" + "".join(f"{rate(cells.get((t, fusion, 'nominal'))):>22}" for t in plan.tasks))
-    print(f"\nreport: {report}\nplot:   {layout.results / 'success_rate.png'}")
+    print(f"\nreport: {report}")
+    if (layout.results / "success_rate.png").is_file():
+        print(f"plot:   {layout.results / 'success_rate.png'}")
     videos = sorted(
         (c["condition"] != "nominal", c["fusion"] != "fvlmoe", c["video"]) for c in cells.values() if c.get("video")
     )
