@@ -270,11 +270,12 @@ def stage_walls(stages: Path, cells: dict) -> dict[str, float]:
         if name.startswith(("record/", "tokenizer")):
             walls[name] = json.loads(marker.read_text())["wall_s"]
     trainings: dict[str, dict[str | float, float]] = {}
+    evals = {}
     for (task, fusion, condition), cell in sorted(cells.items()):
         training = cell.get("checkpoint_sha256") or cell["train_wall_s"]  # see same_training
         trainings.setdefault(f"train/{task}/{fusion}", {})[training] = cell["train_wall_s"]
-        walls[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
-    return walls | {name: sum(runs.values()) for name, runs in trainings.items()}
+        evals[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
+    return walls | {name: sum(runs.values()) for name, runs in trainings.items()} | evals
 
 
 def write_report(plan: Plan, results: Path, stages: Path) -> Path:
