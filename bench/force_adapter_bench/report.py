@@ -145,8 +145,8 @@ def _sensitivity(plan: Plan, cells: dict) -> list[str]:
         return []
     retrained = [
         "", "*Retrained: the zeroed or replayed cells evaluated another training of the same plan and seed (the "
-        "nominal cell's checkpoint was lost with its machine), so they compare with the nominal cell only as far "
-        "as training reproduces.",
+        "nominal cell's checkpoint was gone when they ran, as on a fresh machine), so they compare with the "
+        "nominal cell only as far as training reproduces.",
     ] if any(row.endswith("(retrained*) |") for row in rows) else []  # fmt: skip
     return [
         "## Force sensitivity: the same evaluation with the force reading zeroed, or replaced by another episode's",
