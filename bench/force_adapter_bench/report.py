@@ -68,12 +68,10 @@ def sensitivity_verdict(nominal: dict, zero: dict | None, replay: dict | None) -
     return f"inconclusive: success drops by {drop:.0f} points, within the intervals"
 
 
-def same_training(a: dict, b: dict) -> bool:
-    """Whether two cells evaluated one training's weights: by the checkpoint's digest, or, for cells
-    written before digests were kept, by the training's wall time (read from its one marker)."""
-    if a.get("checkpoint_sha256") and b.get("checkpoint_sha256"):
-        return a["checkpoint_sha256"] == b["checkpoint_sha256"]
-    return a["train_wall_s"] == b["train_wall_s"]
+def training_of(cell: dict) -> str | float:
+    """Which training's weights a cell evaluated: the checkpoint's digest, or, for cells written before
+    digests were kept, the training's wall time (all of one training's cells read it from its one marker)."""
+    return cell.get("checkpoint_sha256") or cell["train_wall_s"]
 
 
 def render_markdown(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> str:
@@ -130,7 +128,7 @@ def _ordering(plan: Plan, cells: dict) -> list[str]:
 
 
 def _sensitivity(plan: Plan, cells: dict) -> list[str]:
-    rows = []
+    rows, retrained = [], False
     for task in plan.tasks:
         for fusion in (f for f in plan.fusions if FORCE_ZERO in plan.conditions(task, f)):
             nominal = cells.get((task, fusion, NOMINAL))
@@ -138,20 +136,21 @@ def _sensitivity(plan: Plan, cells: dict) -> list[str]:
                 continue
             zero, replay = cells.get((task, fusion, FORCE_ZERO)), cells.get((task, fusion, FORCE_REPLAY))
             verdict = sensitivity_verdict(nominal, zero, replay)
-            if any(c is not None and not same_training(c, nominal) for c in (zero, replay)):
+            if any(c is not None and training_of(c) != training_of(nominal) for c in (zero, replay)):
                 verdict += " (retrained*)"
+                retrained = True
             rows.append(f"| `{task}` | {fusion} | {rate(nominal)} | {rate(zero)} | {rate(replay)} | {verdict} |")
     if not rows:
         return []
-    retrained = [
+    footnote = [
         "", "*Retrained: the zeroed or replayed cells evaluated another training of the same plan and seed (the "
         "nominal cell's checkpoint was gone when they ran, as on a fresh machine), so they compare with the "
         "nominal cell only as far as training reproduces.",
-    ] if any(row.endswith("(retrained*) |") for row in rows) else []  # fmt: skip
+    ] if retrained else []  # fmt: skip
     return [
         "## Force sensitivity: the same evaluation with the force reading zeroed, or replaced by another episode's",
         "", "| task | policy | force | zeroed | another episode's | verdict |", "|---|---|---|---|---|---|",
-        *rows, *retrained, "",
+        *rows, *footnote, "",
     ]  # fmt: skip
 
 
@@ -272,8 +271,7 @@ def stage_walls(stages: Path, cells: dict) -> dict[str, float]:
     trainings: dict[str, dict[str | float, float]] = {}
     evals = {}
     for (task, fusion, condition), cell in sorted(cells.items()):
-        training = cell.get("checkpoint_sha256") or cell["train_wall_s"]  # see same_training
-        trainings.setdefault(f"train/{task}/{fusion}", {})[training] = cell["train_wall_s"]
+        trainings.setdefault(f"train/{task}/{fusion}", {})[training_of(cell)] = cell["train_wall_s"]
         evals[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
     return walls | {name: sum(runs.values()) for name, runs in trainings.items()} | evals
 
