@@ -102,7 +102,7 @@ def train_argv(plan: Plan, layout: Layout, task: str, fusion: str, device: str) 
         f"--dataset.repo_id=local/forcesim_{task}", f"--dataset.root={root}",
         "--dataset.video_backend=pyav", f"--batch_size={plan.train.batch_size}", f"--steps={plan.train.steps}",
         f"--save_freq={plan.train.save_freq}", f"--log_freq={plan.train.log_freq}", f"--seed={plan.train.seed}",
-        "--num_workers=0", "--wandb.enable=false", f"--output_dir={layout.train_dir(task, fusion)}",
+        "--num_workers=0", "--trackio.enable=false", f"--output_dir={layout.train_dir(task, fusion)}",
     ]  # fmt: skip
 
 

@@ -118,7 +118,7 @@ def collect(checkpoint: Path, task: str, episodes: int, seed: int, device: str =
                          "only FVLMoE has a router")  # fmt: skip
     image_size = next(f.shape[-1] for f in policy_cfg.input_features.values() if len(f.shape) == 3)
     env_cfg = ForceSimEnvConfig(task=task, image_size=image_size)
-    env = make_env(env_cfg, n_envs=1)[env_cfg.type][0]
+    env = make_env(env_cfg, n_envs=1)[task][0]  # keyed by task
     policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg).eval()
     pre, post = make_pre_post_processors(policy_cfg=policy_cfg, pretrained_path=str(checkpoint),
                                          preprocessor_overrides={"device_processor": {"device": device}})  # fmt: skip

@@ -10,6 +10,7 @@ Observation keys map onto the dataset's names: ``pixels/front`` -> ``observation
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
@@ -67,6 +68,13 @@ class ForceSimEnvConfig(EnvConfig):
                 f"--env.variant must be one of {list(TASKS[self.task].variants())} for {self.task}, got {self.variant!r}"
             )
         return gym_id(self.task)
+
+    def sim_settings(self) -> dict[str, Any]:
+        """LeRobot's settings for a gymnasium env, with the task's instruction as the prompt ``lerobot-eval``
+        gives the policy (the one its episodes were recorded with; LeRobot's default is the task's name)."""
+        settings = super().sim_settings()
+        settings["kwargs"]["instruction"] = TASKS[self.task].instruction
+        return settings
 
     @property
     def gym_kwargs(self) -> dict:

@@ -79,7 +79,7 @@ def train_argv(kind: str, base: Path, dataset: Path, output: Path, *extra: str) 
         f"--policy.pretrained_path={base}", "--policy.push_to_hub=false",
         "--dataset.repo_id=local/force_tiny", f"--dataset.root={dataset}",
         "--batch_size=2", "--steps=4", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--seed=3",
-        "--wandb.enable=false", f"--output_dir={output}", *extra,
+        "--trackio.enable=false", f"--output_dir={output}", *extra,
     ]  # fmt: skip
 
 

@@ -6,6 +6,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
+from lerobot.envs.factory import make_env
 from lerobot_env_forcesim import gym_id
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.experts import make_expert, run_episode
@@ -86,7 +87,7 @@ def test_an_unknown_task_or_variant_lists_the_known_ones(settings, message):
 
 def test_vector_envs_report_success_as_bools_when_one_episode_ends_early():
     """A numpy bool in info made gymnasium pad the other envs with None, which crashed lerobot-eval."""
-    env = ForceSimEnvConfig(task="insert_plug", image_size=32).create_envs(2, use_async_envs=False)["forcesim"][0]
+    env = make_env(ForceSimEnvConfig(task="insert_plug", image_size=32), n_envs=2)["insert_plug"][0]
     try:
         env.reset(seed=[1, 2])
         action = np.zeros((2, 6), np.float32)
@@ -96,6 +97,6 @@ def test_vector_envs_report_success_as_bools_when_one_episode_ends_early():
             if terminated.any():
                 break
         assert terminated.tolist() == [True, False]
-        assert info["is_success"].dtype == np.bool_ and info["final_info"]["is_success"].dtype == np.bool_
+        assert info["is_success"].dtype == np.bool_ and info["is_success"].tolist() == [False, False]
     finally:
         env.close()

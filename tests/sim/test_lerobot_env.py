@@ -10,7 +10,7 @@ import draccus
 import pytest
 from cli import BIN, run
 from lerobot.envs.factory import make_env
-from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+from lerobot.envs.utils import env_to_policy_features, prepare_canonical_observation
 from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
 from lerobot_env_forcesim.record import record
 from lerobot_env_forcesim.sensor import SensorModel
@@ -28,18 +28,18 @@ def test_lerobot_makes_the_env_and_maps_its_keys_to_the_dataset_names():
         "observation.force",
     }
     assert features["observation.images.front"].shape == (3, 64, 64)
+    assert config.sim_settings()["kwargs"]["gym_kwargs"]["sensor"] == SensorModel(force_noise=0.2)
     envs = make_env(config, n_envs=1)
-    env = envs["forcesim"][0]
+    env = envs["wipe_board"][0]  # LeRobot 0.7 keys the envs by task
     try:
         observation, _ = env.reset(seed=0)
-        batch = preprocess_observation(observation)
+        batch = prepare_canonical_observation(observation)  # the env already speaks the dataset's names
         assert (
             batch["observation.images.wrist"].shape == (1, 3, 64, 64) and batch["observation.images.wrist"].max() <= 1.0
         )
         assert batch["observation.state"].shape == (1, 7) and batch["observation.force"].shape == (1, 6)
-        assert list(env.call("task_description")) == ["wipe the marks off the board"]
+        assert list(env.call("task_description")) == ["wipe the marks off the board"]  # the recorded prompt
         assert env.call("_max_episode_steps")[0] == 300
-        assert env.call("sensor_model")[0] == SensorModel(force_noise=0.2)
     finally:
         env.close()
 
@@ -50,7 +50,7 @@ def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, kind)
     record("press_pump", 2, tmp_path / "data", seed=0, image_size=64, progress=False)
     run([str(BIN / "lerobot-train"), f"--policy.type={kind}_force", *cli_size_args(kind), "--policy.push_to_hub=false",
          "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={tmp_path / 'data'}", "--batch_size=2",
-         "--steps=2", "--save_freq=2", "--num_workers=0", "--wandb.enable=false", f"--output_dir={tmp_path / 'train'}"],
+         "--steps=2", "--save_freq=2", "--num_workers=0", "--trackio.enable=false", f"--output_dir={tmp_path / 'train'}"],
         tmp_path)  # fmt: skip
     checkpoint = tmp_path / "train" / "checkpoints" / "000002" / "pretrained_model"
     run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=forcesim", "--env.task=press_pump",
@@ -73,7 +73,7 @@ def test_a_policy_with_a_force_history_and_a_future_force_head_trains_and_runs_i
     log = run([str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args("pi0"), "--policy.push_to_hub=false",
                "--policy.force_adapter.force_history=3", "--policy.force_adapter.future_force_coef=0.5",
                "--dataset.repo_id=local/windows", f"--dataset.root={tmp_path / 'windows'}", "--batch_size=2",
-               "--steps=2", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--wandb.enable=false",
+               "--steps=2", "--save_freq=2", "--log_freq=1", "--num_workers=0", "--trackio.enable=false",
                f"--output_dir={tmp_path / 'train'}"], tmp_path)  # fmt: skip
     assert "force_adapter/future_force_loss:" in log
     checkpoint = tmp_path / "train" / "checkpoints" / "000002" / "pretrained_model"

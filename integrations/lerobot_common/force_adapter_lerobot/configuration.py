@@ -60,10 +60,7 @@ class ForceConfigMixin:
             force = PolicyFeature(type=FeatureType.ENV, shape=(adapter.force_dim,))
             values["input_features"].setdefault(adapter.force_key, force)
         mode = base.normalization_mapping.get(FeatureType.ENV.value, NormalizationMode.MEAN_STD)
-        config = cls(**values | {"force_adapter": adapter, "force_normalization": mode})
-        for key, steps in config.force_windows().items():
-            config.input_features.setdefault(key, PolicyFeature(type=FeatureType.ENV, shape=(steps, adapter.force_dim)))
-        return config
+        return cls(**values | {"force_adapter": adapter, "force_normalization": mode})
 
     @property
     def force_key(self) -> str:
@@ -92,7 +89,7 @@ class ForceConfigMixin:
         if feature.type is not FeatureType.ENV:
             self.input_features[key] = PolicyFeature(type=FeatureType.ENV, shape=feature.shape)
         for window, steps in self.force_windows().items():
-            self._check_force_window(window, steps)
+            self._take_force_window(window, steps)
 
     def force_windows(self) -> dict[str, int]:
         """The force windows the adapter trains on, key -> readings: the history (K > 1) and the future
@@ -103,15 +100,15 @@ class ForceConfigMixin:
             windows[adapter.future_force_key] = self.chunk_size
         return windows
 
-    def _check_force_window(self, key: str, steps: int) -> None:
-        """A window feature [steps, force_dim] from the dataset (typed ENV, normalized as the force)."""
-        feature, dim = self.input_features.get(key), self.force_adapter.force_dim
-        if feature is None:
-            raise ValueError(
-                f"{self.type} trains on {key!r} ({steps} readings of the force), but the input features are "
-                f"{sorted(self.input_features)}; add the windows to the dataset with force-adapter-force-windows"
-            )
-        if tuple(feature.shape) != (steps, dim):
+    def window_features(self) -> dict[str, PolicyFeature]:
+        """The force windows as features [steps, force_dim], typed ENV (normalized as the force)."""
+        dim = self.force_adapter.force_dim
+        return {key: PolicyFeature(FeatureType.ENV, (steps, dim)) for key, steps in self.force_windows().items()}
+
+    def _take_force_window(self, key: str, steps: int) -> None:
+        """A window column [steps, force_dim] the dataset adds to the input features is checked and taken
+        out of them: it is a training target or input derived from the force, never an observation (at
+        inference the policy keeps its own window), so an env or robot is not asked for it."""
+        feature, dim = self.input_features.pop(key, None), self.force_adapter.force_dim
+        if feature is not None and tuple(feature.shape) != (steps, dim):
             raise ValueError(f"feature {key!r} must have shape ({steps}, {dim}), got {tuple(feature.shape)}")
-        if feature.type is not FeatureType.ENV:
-            self.input_features[key] = PolicyFeature(type=FeatureType.ENV, shape=feature.shape)

@@ -25,6 +25,7 @@ from typing import ClassVar
 import torch
 from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
+from lerobot.distributed import is_main_process
 from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.factory import get_policy_class
 from lerobot.utils.constants import OBS_LANGUAGE_TOKENS
@@ -110,19 +111,31 @@ class ForceAwareModel:
             return out
         return out + guidance.to(out.dtype)
 
-    def _denoise(self, velocity: Callable[[Tensor, Tensor], Tensor], noise: Tensor, num_steps: int, **kwargs) -> Tensor:
-        """The base's Euler integration of ``velocity(x_t, t)`` from ``noise`` [b, H, A], with its RTC
-        guidance when enabled (``kwargs``: RTC's ``inference_delay``, ``prev_chunk_left_over``,
-        ``execution_horizon``)."""
+    def _denoise(
+        self,
+        velocity: Callable[[Tensor, Tensor], Tensor],
+        noise: Tensor,
+        num_steps: int,
+        guided_rtc: bool = True,
+        hard_prefix: Tensor | None = None,
+        hard_prefix_mask: Tensor | None = None,
+        **kwargs,
+    ) -> Tensor:
+        """The base's Euler integration of ``velocity(x_t, t)`` from ``noise`` [b, H, A], with RTC's
+        guidance when enabled and ``guided_rtc`` (``kwargs``: RTC's ``inference_delay``,
+        ``prev_chunk_left_over``, ``execution_horizon``), or a clean ``hard_prefix`` [b, H, A] clamped
+        where ``hard_prefix_mask`` is set (RTC's trained mode)."""
         return euler_integrate(
             velocity,
             noise,
             num_steps,
             rtc_processor=self.rtc_processor,
-            rtc_enabled=self._rtc_enabled(),
+            rtc_enabled=self._rtc_enabled() and guided_rtc,
             inference_delay=kwargs.get("inference_delay"),
             prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
             execution_horizon=kwargs.get("execution_horizon"),
+            hard_prefix=hard_prefix,
+            hard_prefix_mask=hard_prefix_mask,
         )
 
 
@@ -264,10 +277,15 @@ class ForceAwarePolicy:
                 f"the predicted actions are not finite{largest}: check the force reading and its normalization"
             )
 
-    def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
+    def _save_pretrained(self, save_directory: Path) -> None:
         """The base policy's files plus ``force_adapter.json``; a wrapped base policy is saved with its
-        equal registered config, so that ``lerobot-eval --policy.path`` loads it force-aware."""
-        super()._save_pretrained(save_directory, state_dict)
+        equal registered config, so that ``lerobot-eval --policy.path`` loads it force-aware.
+
+        Called on every rank (LeRobot's save gathers sharded weights collectively); only the main
+        process writes files."""
+        super()._save_pretrained(save_directory)
+        if not is_main_process():
+            return
         registered = self.config_class_of_wrapped
         if not isinstance(self.config, registered) and self.force_base_class in self.saved_as_registered:
             registered.of_wrapped(self, self.force_adapter_config)._save_pretrained(Path(save_directory))

@@ -8,10 +8,13 @@ subclass names its classes and modules and says how to read its sizes (`spec`).
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from functools import cache
 from typing import ClassVar
 
 from lerobot.utils.constants import OBS_STATE
+import torch
 from torch import nn
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
@@ -62,6 +65,9 @@ class LeRobotHost:
                 f"{policy.config.max_state_dim}",
             )  # fmt: skip
 
+    def check_policy(self, policy: nn.Module) -> None:
+        """Raise `ConfigError` for a base-policy option the force-aware classes do not support."""
+
     def prepare_model(self, model: nn.Module) -> None:
         """Anything the split pass needs of the model before its first call (e.g. eager attention)."""
 
@@ -72,12 +78,14 @@ class LeRobotHost:
         model = policy.model
         if not isinstance(model, self.model_class):
             raise TypeError(f"policy.model must be a {self.model_class.__name__}, got {type(model).__name__}")
+        self.check_policy(policy)
         self.check_fusion(policy, config)
         if adapter is not None:  # FVLMoE or a force token: the model takes the force
             parameter = next(model.parameters())
             model.add_module(ADAPTER_ATTR, adapter.to(parameter.device))
             model.force_adapter_config = config
-            model.__class__ = force_aware_class(type(model), self.model_mixin)
+            with compiled_again(model, policy.config):
+                model.__class__ = force_aware_class(type(model), self.model_mixin)
             self.prepare_model(model)
         policy.force_adapter_config = config
         if config.force_history > 1:
@@ -107,10 +115,28 @@ class LeRobotHost:
             delattr(model, ADAPTER_ATTR)
             for attribute in ("force_adapter_config", "last_adapter_output", "_force"):
                 model.__dict__.pop(attribute, None)
-            model.__class__ = model.force_base_class
+            with compiled_again(model, policy.config):
+                model.__class__ = model.force_base_class
         del policy.force_adapter_config
         policy.__dict__.pop("force_readings", None)
         policy.__class__ = policy.force_base_class
+
+
+COMPILED_METHODS = ("sample_actions", "forward")  # what LeRobot's models compile in their constructor
+
+
+@contextlib.contextmanager
+def compiled_again(model: nn.Module, config) -> Iterator[None]:
+    """Around a change of ``model``'s class: with ``config.compile_model``, the constructor's compiled
+    methods (instance attributes, which would shadow the new class's) are dropped before it and the new
+    class's methods compiled after it, as the base does."""
+    for name in COMPILED_METHODS:
+        model.__dict__.pop(name, None)
+    yield
+    if getattr(config, "compile_model", False):
+        for name in COMPILED_METHODS:
+            method = getattr(type(model), name).__get__(model)
+            setattr(model, name, torch.compile(method, mode=config.compile_mode))
 
 
 def refuse_fusion(host: str, fusion: str, reason: str) -> ConfigError:

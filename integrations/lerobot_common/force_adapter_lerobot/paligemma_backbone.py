@@ -138,6 +138,7 @@ def build_backbone(backbone: nn.Module, config: PaliGemmaSizes, expert_adarms: b
     backbone.paligemma = PaliGemmaForConditionalGenerationWithPiGemma(config=vlm)
     backbone.gemma_expert = PiGemmaForCausalLM(config=expert)
     backbone.gemma_expert.model.embed_tokens = None
+    backbone.precision = config.dtype  # read by LeRobot's forward (its bf16 vision autocast at inference)
     backbone.to_bfloat16_for_selected_params(config.dtype)
     backbone._set_requires_grad()
 

@@ -8,6 +8,7 @@ batching step (LeRobot's batching step leaves ``observation.force`` unbatched) a
 
 from __future__ import annotations
 
+import copy
 import logging
 from dataclasses import dataclass, field
 from typing import Any
@@ -20,7 +21,9 @@ from lerobot.processor import (
     ProcessorStepRegistry,
     RelativeActionsProcessorStep,
     TokenizerProcessorStep,
+    make_default_policy_processor_steps,
 )
+from lerobot.processor.factory import DefaultPolicyProcessorSteps
 from lerobot.utils.constants import OBS_STATE
 
 logger = logging.getLogger(__name__)
@@ -158,6 +161,17 @@ def force_shape_step(config: Any, dataset_stats: dict[str, dict[str, Any]] | Non
         key=adapter.force_key, dim=adapter.force_dim, state_dim=state.shape[0] if state else None,
         time_steps=len(steps) if steps is not None else None, required=adapter.reads_force,
     )  # fmt: skip
+
+
+def force_processor_steps(
+    config: Any, dataset_stats: dict[str, dict[str, Any]] | None
+) -> tuple[ForceShapeProcessorStep, DefaultPolicyProcessorSteps]:
+    """What every force-aware type's pipeline starts from: the checked `ForceShapeProcessorStep` and
+    LeRobot's default steps, whose normalizer also normalizes the force windows as the force."""
+    force = force_shape_step(config, dataset_stats)
+    with_windows = copy.copy(config)
+    with_windows.input_features = {**config.input_features, **config.window_features()}
+    return force, make_default_policy_processor_steps(with_windows, force_window_stats(config, dataset_stats))
 
 
 def force_window_stats(config: Any, dataset_stats: dict[str, dict[str, Any]] | None) -> dict | None:

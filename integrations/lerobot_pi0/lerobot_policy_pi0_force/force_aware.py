@@ -69,6 +69,8 @@ class ForceAwarePI0Model(ForceAwareModel, PI0Pytorch):
         if noise is None:
             shape = (state.shape[0], self.config.chunk_size, self.config.max_action_dim)
             noise = self.sample_noise(shape, state.device)
+        else:
+            noise = noise.to(device=state.device, dtype=torch.float32)
         pad_masks, keys_values, guidance = self._prefix_guidance(images, img_masks, lang_tokens, lang_masks)
         return self._denoise(
             lambda x_t, time: self._velocity(state, x_t, time, pad_masks, keys_values, guidance),

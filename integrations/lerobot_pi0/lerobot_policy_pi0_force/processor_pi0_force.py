@@ -15,13 +15,11 @@ from lerobot.policies.pi0.processor_pi0 import Pi0NewLineProcessor
 from lerobot.processor import (
     PolicyAction,
     PolicyProcessorPipeline,
-    make_default_policy_processor_steps,
     make_policy_processor_pipelines,
 )
 
 from force_adapter_lerobot.processor import (
-    force_shape_step,
-    force_window_stats,
+    force_processor_steps,
     prompt_tokenizer,
     relative_action_steps,
 )
@@ -37,9 +35,7 @@ def make_pi0_force_pre_post_processors(
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
     """pi0's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
-    force = force_shape_step(config, dataset_stats)
-    dataset_stats = force_window_stats(config, dataset_stats)
-    steps = make_default_policy_processor_steps(config, dataset_stats)
+    force, steps = force_processor_steps(config, dataset_stats)
     relative, absolute = relative_action_steps(config)
     # pi0's pipeline (LeRobot's make_pi0_pre_post_processors), with the tokenizer taken from the config.
     return make_policy_processor_pipelines(

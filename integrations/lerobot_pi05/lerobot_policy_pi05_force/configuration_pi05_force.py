@@ -14,6 +14,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.configs.types import NormalizationMode
 from torch import nn
 
+from force_adapter import ConfigError
 from force_adapter_lerobot.configuration import ForceConfigMixin
 from force_adapter_lerobot.paligemma_backbone import model_sizes
 
@@ -27,6 +28,24 @@ class PI05ForceConfig(ForceConfigMixin, SizedPI05Config):
 
     force_normalization: NormalizationMode = NormalizationMode.QUANTILES
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        refuse_memory(self)
+
     @staticmethod
     def model_sizes(model: nn.Module) -> dict[str, int]:
         return model_sizes(model.paligemma_with_expert)
+
+
+MEMORY_OPTIONS = ("use_visual_memory", "use_proprioceptive_memory")
+
+
+def refuse_memory(config: PreTrainedConfig) -> None:
+    """Raise `ConfigError` if pi05's visual or proprioceptive memory is on: the split pass embeds one
+    frame and no state history, and the force has no matching history."""
+    on = [name for name in MEMORY_OPTIONS if getattr(config, name, False)]
+    if on:
+        raise ConfigError(
+            f"the force adapter does not support pi05's memory ({', '.join(f'{name}=True' for name in on)}): "
+            "the split pass embeds the current frame only; set them to False"
+        )

@@ -10,7 +10,7 @@ from force_adapter_lerobot.host import LeRobotHost, refuse_fusion
 from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION, paligemma_spec
 from force_adapter_lerobot.paligemma_split_pass import use_eager_attention
 
-from .configuration_pi05_force import PI05ForceConfig
+from .configuration_pi05_force import PI05ForceConfig, refuse_memory
 from .force_aware import ForceAwarePI05Model, ForceAwarePI05Policy
 
 
@@ -29,6 +29,9 @@ class PI05Host(LeRobotHost):
 
     def spec(self, policy: PI05Policy) -> HostSpec:
         return paligemma_spec(policy)
+
+    def check_policy(self, policy: PI05Policy) -> None:
+        refuse_memory(policy.config)
 
     def check_fusion(self, policy: PI05Policy, config: ForceAdapterConfig) -> None:
         """``state_concat`` only on ``pi05_force``: pi05's state exists only as prompt text that its

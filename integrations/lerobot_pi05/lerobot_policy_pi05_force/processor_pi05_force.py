@@ -16,14 +16,12 @@ from lerobot.policies.pi05.processor_pi05 import Pi05PrepareStateTokenizerProces
 from lerobot.processor import (
     PolicyAction,
     PolicyProcessorPipeline,
-    make_default_policy_processor_steps,
     make_policy_processor_pipelines,
 )
 
 from force_adapter_lerobot.processor import (
     ForceIntoStateProcessorStep,
-    force_shape_step,
-    force_window_stats,
+    force_processor_steps,
     prompt_tokenizer,
     relative_action_steps,
 )
@@ -39,9 +37,7 @@ def make_pi05_force_pre_post_processors(
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
     """pi05's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
-    force = force_shape_step(config, dataset_stats)
-    dataset_stats = force_window_stats(config, dataset_stats)
-    steps = make_default_policy_processor_steps(config, dataset_stats)
+    force, steps = force_processor_steps(config, dataset_stats)
     relative, absolute = relative_action_steps(config)
     into_state = (
         [ForceIntoStateProcessorStep(config.force_key)] if config.force_adapter.fusion == "state_concat" else []

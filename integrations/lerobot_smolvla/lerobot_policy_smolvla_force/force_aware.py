@@ -65,6 +65,8 @@ class ForceAwareSmolVLAModel(ForceAwareModel, VLAFlowMatching):
             noise = self.sample_noise(
                 (state.shape[0], self.config.chunk_size, self.config.max_action_dim), state.device
             )
+        else:
+            noise = noise.to(device=state.device, dtype=torch.float32)
         pad_masks, cache, guidance = self._prefix_guidance(images, img_masks, lang_tokens, lang_masks, state)
         return self._denoise(
             lambda x_t, time: self._velocity(x_t, time, pad_masks, cache, guidance),
@@ -96,14 +98,14 @@ class ForceAwareSmolVLAPolicy(ForceAwarePolicy, SmolVLAPolicy):
         return pad_vector(state, self.config.max_state_dim)
 
     @torch.no_grad()
-    def predict_action_chunk(self, batch: dict[str, Tensor], noise: Tensor | None = None, **kwargs) -> Tensor:
+    def predict_action_chunk(self, batch: dict[str, Tensor], *, noise: Tensor | None = None, **kwargs) -> Tensor:
         """SmolVLA's own (it calls `_get_action_chunk`, which reads the force)."""
-        return SmolVLAPolicy.predict_action_chunk(self, batch, noise, **kwargs)
+        return SmolVLAPolicy.predict_action_chunk(self, batch, noise=noise, **kwargs)
 
-    def _get_action_chunk(self, batch: dict[str, Tensor], noise: Tensor | None = None, **kwargs) -> Tensor:
+    def _get_action_chunk(self, batch: dict[str, Tensor], *, noise: Tensor | None = None, **kwargs) -> Tensor:
         """SmolVLA's chunk with the force handed to the model; reached by both `predict_action_chunk`
         and `select_action`. Refused if it is not finite."""
         with self._model_force(batch):
-            actions = super()._get_action_chunk(batch, noise, **kwargs)
+            actions = super()._get_action_chunk(batch, noise=noise, **kwargs)
         self._check_finite(actions, batch)
         return actions

@@ -14,11 +14,10 @@ from lerobot.processor import (
     NewLineTaskProcessorStep,
     PolicyAction,
     PolicyProcessorPipeline,
-    make_default_policy_processor_steps,
     make_policy_processor_pipelines,
 )
 
-from force_adapter_lerobot.processor import force_shape_step, force_window_stats, prompt_tokenizer
+from force_adapter_lerobot.processor import force_processor_steps, prompt_tokenizer
 
 from .configuration_smolvla_force import SmolVLAForceConfig
 
@@ -31,9 +30,7 @@ def make_smolvla_force_pre_post_processors(
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
     """SmolVLA's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
-    force = force_shape_step(config, dataset_stats)
-    dataset_stats = force_window_stats(config, dataset_stats)
-    steps = make_default_policy_processor_steps(config, dataset_stats)
+    force, steps = force_processor_steps(config, dataset_stats)
     return make_policy_processor_pipelines(
         input_steps=[steps.rename_observations, steps.add_batch_dim, force, NewLineTaskProcessorStep(),
                      prompt_tokenizer(config, padding=config.pad_language_to), steps.to_device, steps.normalize],

@@ -53,5 +53,6 @@ def run_suffix(
         inputs_embeds=[None, embs],
         use_cache=True,
     )
-    cache.crop(prefix_len)  # self-attention layers appended the suffix's keys/values
+    for layer in cache.layers:  # self-attention layers appended the suffix's keys/values
+        layer.crop(prefix_len - layer.get_seq_length())
     return output

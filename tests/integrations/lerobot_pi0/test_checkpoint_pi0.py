@@ -1,6 +1,7 @@
 """save_pretrained / from_pretrained of wrapped pi0 policies."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -88,7 +89,8 @@ def test_a_wrapped_checkpoint_loads_in_a_new_process_and_never_as_a_force_blind_
         "torch.save(policy.predict_action_chunk(torch.load(sys.argv[2])), sys.argv[3])\n"
     )
     done = subprocess.run([sys.executable, "-c", script, str(tmp_path / "ckpt"), str(tmp_path / "batch.pt"),
-                           str(tmp_path / "actions.pt")], capture_output=True, text=True, check=False)  # fmt: skip
+                           str(tmp_path / "actions.pt")], capture_output=True, text=True, check=False,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})  # one thread, as here: the same sums  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert torch.equal(torch.load(tmp_path / "actions.pt"), expected)
     assert "Could not load state dict" not in done.stderr

@@ -106,6 +106,7 @@ def test_lerobot_eval_loads_a_wrapped_pi0_checkpoint_force_aware(assets):
     policy.save_pretrained(checkpoint)
     for processor_file in assets["pi0"].glob("policy_*processor*"):
         shutil.copy(processor_file, checkpoint)
+    shutil.copytree(assets["pi0"] / "tokenizer", checkpoint / "tokenizer")  # the preprocessor's saved artifact
     output = assets["root"] / "eval_wrapped"
     info, log = eval_on_force_test_env(checkpoint, output, assets["root"])
     assert "'job_name': 'force_test_pi0_force'" in log  # LeRobot built the type from config.json: pi0_force
@@ -158,7 +159,7 @@ def test_two_process_ddp_under_accelerate_launch_with_idle_experts(assets):
     args = train_args(assets, output, "--policy.force_adapter.num_experts=8")
     args = [a for a in args if not a.startswith("--batch_size")] + ["--batch_size=1"]
     log = accelerate_launch(args, assets["root"])
-    assert "Effective batch size: 1 x 2 = 2" in log
+    assert "Effective batch size: 1 x 2 dp workers x 1 grad accum = 2" in log
     assert len([line for line in log.splitlines() if " step:" in line]) == 4
     weights = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
     assert weights["model.force_adapter.moe.router.weight"].shape == (8, 64)

@@ -36,7 +36,7 @@ def test_record_split_train_and_roll_out_on_the_simulated_robot(tmp_path):
         str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args("pi0"),
         f"--policy.tokenizer={tmp_path / 'tokenizer'}", "--policy.push_to_hub=false",
         "--dataset.repo_id=local/press_pump", f"--dataset.root={tmp_path / 'press_pump'}", "--batch_size=2",
-        "--steps=2", "--save_freq=2", "--num_workers=0", "--wandb.enable=false", f"--output_dir={tmp_path / 'train'}",
+        "--steps=2", "--save_freq=2", "--num_workers=0", "--trackio.enable=false", f"--output_dir={tmp_path / 'train'}",
     ], **home)  # fmt: skip
     checkpoint = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     log = run([
