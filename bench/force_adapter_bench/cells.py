@@ -47,9 +47,13 @@ def summarize_eval(eval_info: Path, metrics: Path, seeds: list[int]) -> dict[str
         "unstable": sum(bool(row["unstable"]) for row in rows),
         "seeds": [seeds[0], seeds[-1]],
     }
-    for name in TASK_MEASURES:
-        if name in rows[0]:
-            summary[name] = _mean(row[name] for row in rows)
+    measures = [name for name in TASK_MEASURES if name in rows[0]]
+    for name in measures:
+        summary[name] = _mean(row[name] for row in rows)
+    summary["per_episode"] = [  # for tests that pair policies on the same seeds
+        {"seed": seed, "success": ok, "peak_force": row["peak_force"], **{name: row[name] for name in measures}}
+        for seed, row, ok in zip(seeds, rows, successes)
+    ]
     return summary
 
 

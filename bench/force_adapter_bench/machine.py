@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import os
 import platform
+from importlib import metadata
 from pathlib import Path
+
+STACK = ("lerobot", "transformers", "torch")  # the packages whose versions a result depends on
 
 
 def cpu_model() -> str:
@@ -20,3 +23,8 @@ def cpu_model() -> str:
 def describe(threads: int) -> dict:
     """CPU model, cores on the machine and the threads the benchmark used."""
     return {"cpu": cpu_model(), "cores": os.cpu_count(), "threads": threads, "python": platform.python_version()}
+
+
+def stack_versions() -> dict[str, str]:
+    """The installed versions of the packages a trained and evaluated policy depends on."""
+    return {name: metadata.version(name) for name in STACK}

@@ -27,6 +27,7 @@ import numpy as np
 from . import commands
 from .cells import summarize_eval
 from .commands import Layout
+from .machine import stack_versions
 from .plan import FORCE_REPLAY, NOMINAL, Plan, parse_plan
 from .scheduler import ProcessRunner, Stage, StageFailed
 
@@ -171,7 +172,7 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     if step != plan.train.steps:
         raise StageFailed(f"{stage} ended at step {step}, not {plan.train.steps}; see {layout.log(stage)}")
     _mark(layout, stage, wall_s=spent + time.perf_counter() - start, steps=step, parameters=_parameters(checkpoint),
-          checkpoint_sha256=file_sha256(checkpoint / "model.safetensors"))  # fmt: skip
+          checkpoint_sha256=file_sha256(checkpoint / "model.safetensors"), versions=stack_versions())  # fmt: skip
     partial.unlink()
 
 
@@ -227,6 +228,7 @@ def _evaluate(
         "task": task, "fusion": fusion, "condition": condition, **summary,
         "parameters": train["parameters"], "checkpoint_sha256": train.get("checkpoint_sha256"),
         "train_wall_s": train["wall_s"], "eval_wall_s": time.perf_counter() - start,
+        "versions": stack_versions(), "train_versions": train.get("versions"),
         "video": _keep_video(folder, layout, stage),
     }  # fmt: skip
     path = layout.cell_result(task, fusion, condition)

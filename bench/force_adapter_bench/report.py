@@ -188,6 +188,24 @@ def _generalization(plan: Plan, cells: dict) -> list[str]:
     return [*lines, ""]
 
 
+# Every cell from before cells named their versions ran on the LeRobot that every distribution then pinned.
+UNRECORDED_LEROBOT = "0.6.1"
+
+
+def software(cells: dict) -> str:
+    """The LeRobot, transformers and torch versions the cells were evaluated with, counted."""
+    counts: dict[str, int] = {}
+    for cell in cells.values():
+        versions = cell.get("versions")
+        name = (
+            ", ".join(f"{package} {version}" for package, version in versions.items())
+            if versions
+            else f"lerobot {UNRECORDED_LEROBOT} (not recorded in the cell; the pin of the commits that produced it)"
+        )
+        counts[name] = counts.get(name, 0) + 1
+    return "; ".join(f"{name}: {n} cell{'s' * (n != 1)}" for name, n in sorted(counts.items()))
+
+
 def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> list[str]:
     params = {f: c["parameters"] for (_, f, _), c in cells.items()}
     lines = ["## Set-up", ""]
@@ -207,6 +225,7 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
     lines.append(
         f"- Machine: {machine['cpu']}, {machine['cores']} cores, one thread a process; Python {machine['python']}"
     )
+    lines.append("- Software of the cells: " + software(cells))
     videos = [(key, c["video"]) for key, c in sorted(cells.items()) if c.get("video")]
     if videos:
         lines += ["", "Rollout videos (the first episode of each cell): " + ", ".join(

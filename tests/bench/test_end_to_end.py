@@ -6,6 +6,7 @@ import json
 import shutil
 import subprocess
 import sys
+from importlib import metadata
 from pathlib import Path
 
 import pytest
@@ -78,6 +79,9 @@ def test_a_tiny_plan_runs_end_to_end_and_resumes_without_recomputing(tiny_run):
     weights = Layout(tmp_path / "out", results).checkpoint("press_pump", "fvlmoe") / "model.safetensors"
     zero = json.loads((results / "cells" / "press_pump__fvlmoe__force_zero.json").read_text())
     assert cell["checkpoint_sha256"] == zero["checkpoint_sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
+    assert cell["versions"]["lerobot"] == cell["train_versions"]["lerobot"] == metadata.version("lerobot")
+    assert [episode["seed"] for episode in cell["per_episode"]] == [100_000, 100_001]
+    assert sum(episode["success"] for episode in cell["per_episode"]) == cell["successes"]
     report = (results / "report.md").read_text()
     assert "| pi0 (no force) |" in report and "Force sensitivity" in report and (results / "success_rate.png").is_file()
     assert "success rate, 2 episodes a cell" in out and "report: " in out

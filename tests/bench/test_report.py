@@ -5,7 +5,14 @@ import json
 import pytest
 from force_adapter_bench.cells import summarize_eval
 from force_adapter_bench.plan import parse_plan
-from force_adapter_bench.report import load_cells, render_markdown, sensitivity_verdict, stage_walls, write_report
+from force_adapter_bench.report import (
+    load_cells,
+    render_markdown,
+    sensitivity_verdict,
+    software,
+    stage_walls,
+    write_report,
+)
 from force_adapter_bench.stats import wilson_interval
 
 PLAN = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n[eval]\nepisodes = 4\n')
@@ -31,6 +38,22 @@ def test_a_cell_joins_successes_and_metrics_on_seed(tmp_path):
     assert cell["time_to_success_s"] == pytest.approx((2 + 4 + 5) / 3)
     assert cell["mean_peak_force"] == 11.5 and cell["max_peak_force"] == 13.0
     assert cell["max_stroke_fraction"] == pytest.approx(3.5 / 4) and "wiped_fraction" not in cell
+    assert cell["per_episode"] == [  # in seed order, whatever the metrics file's order
+        {"seed": 5, "success": True, "peak_force": 10.0, "max_stroke_fraction": 1.0},
+        {"seed": 6, "success": False, "peak_force": 11.0, "max_stroke_fraction": 0.5},
+        {"seed": 7, "success": True, "peak_force": 12.0, "max_stroke_fraction": 1.0},
+        {"seed": 8, "success": True, "peak_force": 13.0, "max_stroke_fraction": 1.0},
+    ]
+
+
+def test_the_report_names_the_software_of_its_cells_and_the_pin_of_cells_that_do_not():
+    new = {"lerobot": "0.7.1", "transformers": "5.22.2", "torch": "2.11.0"}
+    cells = {("t", "none", "nominal"): {"versions": new}, ("t", "fvlmoe", "nominal"): {"versions": new},
+             ("t", "fvlmoe", "force_zero"): {}}  # fmt: skip
+    assert software(cells) == (
+        "lerobot 0.6.1 (not recorded in the cell; the pin of the commits that produced it): 1 cell; "
+        "lerobot 0.7.1, transformers 5.22.2, torch 2.11.0: 2 cells"
+    )
 
 
 def test_missing_or_disagreeing_episodes_are_refused(tmp_path):

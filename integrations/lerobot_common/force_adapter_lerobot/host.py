@@ -13,8 +13,8 @@ from collections.abc import Iterator
 from functools import cache
 from typing import ClassVar
 
-from lerobot.utils.constants import OBS_STATE
 import torch
+from lerobot.utils.constants import OBS_STATE
 from torch import nn
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec

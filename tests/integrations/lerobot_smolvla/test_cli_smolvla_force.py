@@ -59,7 +59,8 @@ def test_two_process_ddp_under_accelerate_launch(assets):
     args = [a for a in train_args(assets, output, "--steps=2") if not a.startswith(("--batch_size", "--steps=4"))]
     log = accelerate_launch([*args, "--batch_size=1"], assets["root"])
     assert (
-        "Effective batch size: 1 x 2 dp workers x 1 grad accum = 2" in log and len([line for line in log.splitlines() if " step:" in line]) == 2
+        "Effective batch size: 1 x 2 dp workers x 1 grad accum = 2" in log
+        and len([line for line in log.splitlines() if " step:" in line]) == 2
     )
     weights = load_file(output / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors")
     assert weights["model.force_adapter.out_proj.weight"].abs().sum() > 0
