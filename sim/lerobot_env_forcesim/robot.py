@@ -67,6 +67,7 @@ class ForceSimRobotConfig(RobotConfig):
 class ForceSimRobot(Robot):
     config_class = ForceSimRobotConfig
     name = "forcesim"
+    supports_command_hold = True  # see hold
 
     def __init__(self, config: ForceSimRobotConfig) -> None:
         super().__init__(config)
@@ -151,6 +152,10 @@ class ForceSimRobot(Robot):
             self._finish_episode("success" if info["is_success"] else "failure", info["is_success"])
         applied = np.clip(command, self.env.action_space.low, self.env.action_space.high)  # as the env clips it
         return dict(zip(ACTION_NAMES, map(float, applied), strict=True))
+
+    def hold(self) -> None:
+        """Nothing to do: the simulated arm moves only when `send_action` steps the simulator."""
+        self._check_connected()
 
     def disconnect(self) -> None:
         if self.env is None:

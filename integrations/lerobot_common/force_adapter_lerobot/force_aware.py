@@ -18,6 +18,7 @@ lives here; a host adds its model's ``forward`` / ``sample_actions`` (calling `_
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import ClassVar
@@ -28,7 +29,8 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.distributed import is_main_process
 from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.factory import get_policy_class
-from lerobot.utils.constants import OBS_LANGUAGE_TOKENS
+from lerobot.utils.constants import OBS_LANGUAGE_TOKENS, OBS_STATE
+from lerobot.utils.feature_spec import FeatureSpec
 from safetensors.torch import load_file
 from torch import Tensor
 
@@ -276,6 +278,37 @@ class ForceAwarePolicy:
             raise ValueError(
                 f"the predicted actions are not finite{largest}: check the force reading and its normalization"
             )
+
+    def validate_chunk_input_features(self, features: tuple[FeatureSpec, ...]) -> None:
+        """The base's serving contract (LeRobot's policy server), also met with the wrench folded into the
+        state (robot values, then ``force_dim`` wrench values), as LeRobot's rollout sends a
+        `lerobot_robot_ft.WithFTSensor` robot's observation and the processors split it again."""
+        cfg, by_name = self.force_adapter_config, {feature.name: feature for feature in features}
+        state, supplied = self.config.input_features.get(OBS_STATE), by_name.get(OBS_STATE)
+        apart = cfg.force_key not in self.config.input_features or cfg.force_key in by_name
+        if not apart and state is not None and supplied is not None:
+            dim, names = state.shape[0], supplied.names
+            if supplied.shape != (dim + cfg.force_dim,):
+                raise ValueError(
+                    f"served {OBS_STATE} has shape {supplied.shape} and there is no {cfg.force_key!r}: the policy "
+                    f"needs its state ({dim},) with {cfg.force_key!r} ({cfg.force_dim},), or the state with the "
+                    f"wrench after it ({dim + cfg.force_dim},)"
+                )
+            own = dataclasses.replace(supplied, shape=tuple(state.shape), names=names[:dim])
+            force = dataclasses.replace(supplied, name=cfg.force_key, shape=(cfg.force_dim,), names=names[dim:])
+            features = (*(f for f in features if f.name != OBS_STATE), own, force)
+        super().validate_chunk_input_features(features)
+
+    def chunk_inference_spec(self):
+        """The base's serving spec; refused with a force history, which the server could fill only once a
+        chunk (it calls `predict_action_chunk`), not once a control step."""
+        if self.force_adapter_config.force_history > 1:
+            raise ValueError(
+                f"force_history={self.force_adapter_config.force_history} needs a reading every control step, but "
+                "LeRobot's chunk serving sees one observation a chunk; run the policy locally (lerobot-rollout "
+                "--policy.path) or train it with force_history=1"
+            )
+        return super().chunk_inference_spec()
 
     def _save_pretrained(self, save_directory: Path) -> None:
         """The base policy's files plus ``force_adapter.json``; a wrapped base policy is saved with its

@@ -8,18 +8,16 @@ subclass names its classes and modules and says how to read its sizes (`spec`).
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
 from functools import cache
 from typing import ClassVar
 
-import torch
 from lerobot.utils.constants import OBS_STATE
 from torch import nn
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
 from force_adapter.force_history import ForceHistory
 
+from .compiled import compiled_again
 from .force_aware import ADAPTER_ATTR, ForceAwareModel, ForceAwarePolicy
 from .training_rng import RNG_ATTR
 
@@ -120,23 +118,6 @@ class LeRobotHost:
         del policy.force_adapter_config
         policy.__dict__.pop("force_readings", None)
         policy.__class__ = policy.force_base_class
-
-
-COMPILED_METHODS = ("sample_actions", "forward")  # what LeRobot's models compile in their constructor
-
-
-@contextlib.contextmanager
-def compiled_again(model: nn.Module, config) -> Iterator[None]:
-    """Around a change of ``model``'s class: with ``config.compile_model``, the constructor's compiled
-    methods (instance attributes, which would shadow the new class's) are dropped before it and the new
-    class's methods compiled after it, as the base does."""
-    for name in COMPILED_METHODS:
-        model.__dict__.pop(name, None)
-    yield
-    if getattr(config, "compile_model", False):
-        for name in COMPILED_METHODS:
-            method = getattr(type(model), name).__get__(model)
-            setattr(model, name, torch.compile(method, mode=config.compile_mode))
 
 
 def refuse_fusion(host: str, fusion: str, reason: str) -> ConfigError:

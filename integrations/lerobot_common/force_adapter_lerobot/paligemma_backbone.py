@@ -11,13 +11,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
 from lerobot.policies.pi_gemma import PaliGemmaForConditionalGenerationWithPiGemma, PiGemmaForCausalLM
 from torch import nn
 from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
 
 from force_adapter import ConfigError, HostSpec
 from force_adapter.config import check_positive_int
+
+from .compiled import compile_methods
 
 NUM_HEADS = 8  # hard-coded in LeRobot's joint attention (compute_layer_complete)
 # Both Gemmas' attention projections: the LoRA default targets inside the backbone.
@@ -147,10 +148,7 @@ def finish_model(model: nn.Module, config) -> None:
     """What pi0's and pi05's model constructors do once their modules exist: gradient checkpointing
     off, and ``torch.compile`` of ``forward`` and ``sample_actions`` when ``config.compile_model``."""
     model.gradient_checkpointing_enabled = False
-    if config.compile_model:
-        torch.set_float32_matmul_precision("high")
-        model.sample_actions = torch.compile(model.sample_actions, mode=config.compile_mode)
-        model.forward = torch.compile(model.forward, mode=config.compile_mode)
+    compile_methods(model, config)
 
 
 def _gemma_kwargs(config: PaliGemmaSizes, width: int, mlp_dim: int) -> dict:

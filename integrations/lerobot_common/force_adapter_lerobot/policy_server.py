@@ -1,44 +1,70 @@
-"""``force-adapter-policy-server``: LeRobot's async policy server, serving the force-aware policy types too.
+"""``force-adapter-policy-server``: LeRobot's policy server (``lerobot-policy-server``), on the loopback unless asked.
 
-LeRobot's server accepts a fixed list of policy types (``SUPPORTED_POLICIES`` in
-`lerobot.async_inference.constants`). This command imports the installed plugins, adds to that list
-every registered type whose config has a ``force_adapter`` (``pi0_force``, ``pi05_force``,
-``smolvla_force``), and runs LeRobot's server, with LeRobot's flags. LeRobot's robot client is used
-as it is: it sends the robot's raw observation; with `lerobot_robot_ft.WithFTSensor` the wrench arrives folded into the state, which
-the force-aware types' processors split off again (`ForceShapeProcessorStep`).
+LeRobot 0.7's server serves the one checkpoint its operator names (``--model.repo_or_path``), to one
+robot session at a time, over Zenoh with a message codec that never unpickles what a client sends;
+``lerobot-rollout --inference.type=remote`` is its robot side. This command is that server with
+the installed plugins' policy types (``pi0_force``, ``pi05_force``, ``smolvla_force``) and one rule
+more: every Zenoh endpoint (``--zenoh.listen_endpoints``, ``--zenoh.connect_endpoints``) must be on
+the loopback unless ``--allow_remote_clients=true`` says that whoever reaches the port may drive the
+policy, which is unsafe on a network you do not trust. The force arrives as LeRobot's rollout sends
+a `lerobot_robot_ft.WithFTSensor` robot's observation, folded into the state: declare that state
+(robot values, then the six wrench values) in ``--features``, and the policy's processors split it.
 
-    force-adapter-policy-server --host=127.0.0.1 --port=8080 --fps=20
-    python -m lerobot.async_inference.robot_client --server_address=127.0.0.1:8080 \\
-        --robot.type=with_ft_sensor --robot.robot.type=... --robot.sensor.type=netft ... \\
-        --policy_type=pi0_force --pretrained_name_or_path=<checkpoint> --actions_per_chunk=20 --fps=20
+    force-adapter-policy-server --deployment=press --model.repo_or_path=<checkpoint> --model.device=cpu \\
+        --semantics=<convention> --features='[...]' --action_feature='{...}' \\
+        --zenoh.listen_endpoints='["tcp/127.0.0.1:7447"]'
+    lerobot-rollout --inference.type=remote --inference.endpoint=tcp/127.0.0.1:7447 \\
+        --inference.deployment=press --inference.semantics=<convention> --robot.type=with_ft_sensor ...
 """
 
-from __future__ import annotations
+import ipaddress  # no `from __future__ import annotations`: LeRobot's parser reads `serve`'s annotation as a class
+from dataclasses import dataclass
 
-from dataclasses import fields
+from lerobot.configs import parser
+from lerobot.remote_inference import ServerConfig
 
-
-def force_aware_policy_types() -> list[str]:
-    """The registered policy types whose config carries a force adapter."""
-    from lerobot.configs import PreTrainedConfig
-
-    choices = PreTrainedConfig.get_known_choices().items()
-    return sorted(name for name, config in choices if any(f.name == "force_adapter" for f in fields(config)))
+from force_adapter import ConfigError
 
 
-def allow_force_aware_policies() -> list[str]:
-    """Import the installed plugins and let LeRobot's policy server accept their force-aware types."""
-    from lerobot.async_inference.constants import SUPPORTED_POLICIES
-    from lerobot.utils.import_utils import register_third_party_plugins
+@dataclass
+class ForcePolicyServerConfig(ServerConfig):
+    """LeRobot's server config, refusing endpoints beyond the loopback unless ``allow_remote_clients``."""
 
-    register_third_party_plugins()
-    added = [name for name in force_aware_policy_types() if name not in SUPPORTED_POLICIES]
-    SUPPORTED_POLICIES.extend(added)  # the list the server module imported, changed in place
-    return added
+    allow_remote_clients: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        exposed = [e for e in (*self.zenoh.listen_endpoints, *self.zenoh.connect_endpoints) if not is_loopback(e)]
+        if exposed and not self.allow_remote_clients:
+            raise ConfigError(
+                f"zenoh endpoints {exposed} are not on the loopback: any host that reaches them could drive the "
+                "policy. Serve on tcp/127.0.0.1:<port> (reach it through an SSH tunnel), or pass "
+                "--allow_remote_clients=true on a network whose every host you trust"
+            )
+
+
+def is_loopback(endpoint: str) -> bool:
+    """Whether a Zenoh endpoint (``tcp/127.0.0.1:7447``, ``tcp/[::1]:7447``, ``udp/localhost:7447``) is
+    on the loopback; a host name other than ``localhost`` is not (it may resolve anywhere)."""
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0].rsplit(":", 1)[0].strip("[]")
+    if address == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(address).is_loopback
+    except ValueError:
+        return False
+
+
+@parser.wrap()
+def serve(cfg: ForcePolicyServerConfig) -> None:
+    """LeRobot's ``lerobot-policy-server`` on ``cfg``."""
+    from lerobot.scripts.lerobot_policy_server import serve as lerobot_serve
+
+    lerobot_serve.__wrapped__(cfg)
 
 
 def main() -> None:
-    from lerobot.async_inference.policy_server import serve
+    from lerobot.utils.import_utils import register_third_party_plugins
 
-    allow_force_aware_policies()
+    register_third_party_plugins()
     serve()

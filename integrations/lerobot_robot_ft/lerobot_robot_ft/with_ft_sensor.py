@@ -63,6 +63,25 @@ class WithFTSensor(Robot):
         return self.robot.is_connected and self._sensor_connected
 
     @property
+    def supports_command_hold(self) -> bool:
+        return self.robot.supports_command_hold
+
+    @property
+    def supports_position_hold(self) -> bool:
+        """The robot's, unless ``rollout_names`` gave its actions a ``.pos`` they do not mean: LeRobot's
+        position hold would resend a delta as a target."""
+        renamed = any(self._action_names.exposed(name) != name for name in self.robot.action_features)
+        return self.robot.supports_position_hold and not renamed
+
+    @property
+    def record_sent_action(self) -> bool:
+        return self.robot.record_sent_action
+
+    def hold(self) -> None:
+        """The robot's own hold (LeRobot's rollout calls it while it waits for actions)."""
+        self.robot.hold()
+
+    @property
     def is_calibrated(self) -> bool:
         return self.robot.is_calibrated
 

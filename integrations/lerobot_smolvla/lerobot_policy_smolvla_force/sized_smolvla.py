@@ -24,6 +24,7 @@ from transformers.models.smolvlm.configuration_smolvlm import SmolVLMVisionConfi
 
 from force_adapter import ConfigError
 from force_adapter.config import check_positive_int
+from force_adapter_lerobot.compiled import compile_methods
 from force_adapter_lerobot.sized import SizedPolicyMixin
 
 SIZE_FIELDS = (
@@ -182,6 +183,7 @@ class SizedVLAFlowMatching(VLAFlowMatching):
         self.add_image_special_tokens = False  # refused by the config: no SmolVLM processor, no token ids
         self.prefix_length = config.prefix_length
         self.rtc_processor = rtc_processor
+        compile_methods(self, config)  # as SmolVLA's constructor, with compile_model
 
 
 class SizedSmolVLAPolicy(SizedPolicyMixin, SmolVLAPolicy):

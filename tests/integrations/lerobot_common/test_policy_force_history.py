@@ -63,3 +63,17 @@ def test_the_future_force_loss_is_weighted_into_the_loss_and_logged(case):
     assert policy.model.force_adapter.future_force_head.weight.grad.abs().sum() > 0
     with pytest.raises(KeyError, match=r"trains a head against batch\['observation.force_future'\]"):
         policy.forward(batch)
+
+
+def test_drop_queued_actions_computes_a_new_chunk_at_once_and_keeps_the_force_window(case):
+    """LeRobot 0.7's mid-episode drop (a new instruction) is not a new episode: the readings stay."""
+    policy = wrap_policy(case.make_policy(0), ForceAdapterConfig(force_history=3)).eval()
+    batch = case.make_batch()
+    given = windows_given(policy)
+    for k in range(2):
+        policy.select_action({**batch, "observation.force": torch.full_like(batch["observation.force"], float(k))})
+    assert len(given) == 1 and policy.count_queued_actions() > 0  # the second step came from the queue
+    policy.drop_queued_actions()
+    assert policy.count_queued_actions() == 0
+    policy.select_action({**batch, "observation.force": torch.full_like(batch["observation.force"], 2.0)})
+    assert [window[0, :, 0].tolist() for window in given] == [[0, 0, 0], [0, 1, 2]]

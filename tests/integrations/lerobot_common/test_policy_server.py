@@ -1,26 +1,29 @@
-"""Async inference: LeRobot's policy server (through ``force-adapter-policy-server``'s set-up) serving a
-``pi0_force`` checkpoint to LeRobot's robot client driving the simulator with its wrist sensor, on the loopback."""
+"""Remote inference: LeRobot's policy server (``force-adapter-policy-server``'s config) serving a ``pi0_force``
+checkpoint to ``lerobot-rollout --inference.type=remote`` driving the simulator with its wrist sensor, on the
+loopback; endpoints beyond the loopback refused unless allowed; the serving contract with the wrench."""
 
+import signal
+import sys
 import threading
-import time
-from concurrent import futures
 
-import grpc
 import numpy as np
 import pytest
 from cli import free_port
-from lerobot.async_inference.configs import PolicyServerConfig, RobotClientConfig
-from lerobot.async_inference.constants import SUPPORTED_POLICIES
-from lerobot.async_inference.policy_server import PolicyServer
-from lerobot.async_inference.robot_client import RobotClient
-from lerobot.transport import services_pb2_grpc
-from lerobot_env_forcesim.ft_sensor import ForceSimSensorConfig
-from lerobot_env_forcesim.robot import ForceSimRobotConfig
+from lerobot.inference import FeatureSpec
+from lerobot.remote_inference import ExecutionConfig, ModelConfig, PolicyServer, SessionWorker, load_deployment
+from lerobot.scripts import lerobot_rollout
+from lerobot.transport import ZenohConfig, ZenohTransport
+from lerobot_env_forcesim.robot import ACTION_NAMES, STATE_NAMES
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from lerobot_robot_ft import AXES, WithFTSensorConfig
+from lerobot_robot_ft import AXES, WithFTSensor
 from sim_policy import save_sim_policy
 
-from force_adapter_lerobot.policy_server import allow_force_aware_policies, force_aware_policy_types
+from force_adapter import ConfigError
+from force_adapter_lerobot.policy_server import ForcePolicyServerConfig, is_loopback
+
+SEMANTICS = "forcesim-delta-pose-wrench-v1"
+IMAGE = 56  # the sim policy's camera size: LeRobot serves only the checkpoint's image size
+FPS, DURATION_S = 20, 3.0
 
 
 @pytest.fixture(scope="module")
@@ -28,64 +31,100 @@ def checkpoint(tmp_path_factory):
     return save_sim_policy(tmp_path_factory.mktemp("pi0_force"))
 
 
-def test_the_server_accepts_the_force_aware_types():
-    assert "pi0_force" in force_aware_policy_types() and "pi0" not in force_aware_policy_types()
-    allow_force_aware_policies()
-    assert "pi0_force" in SUPPORTED_POLICIES
+def served_features(state: tuple[str, ...]) -> list[FeatureSpec]:
+    """What LeRobot's rollout sends of a `WithFTSensor` forcesim robot: the state with the wrench folded in."""
+    cameras = [FeatureSpec(f"observation.images.{c}", (IMAGE, IMAGE, 3), "uint8", "rgb", semantics=SEMANTICS)
+               for c in ("front", "wrist")]  # fmt: skip
+    return [FeatureSpec("observation.state", (len(state),), "float32", names=state, semantics=SEMANTICS), *cameras]
 
 
-def test_chunks_are_served_actions_applied_and_the_force_carried_to_the_server(checkpoint, tmp_path, monkeypatch):
-    allow_force_aware_policies()
-    served_forces, sent_forces = [], []
-    predict = PI0ForcePolicy.predict_action_chunk
+STATE = tuple(f"{name}.pos" for name in (*STATE_NAMES, *(f"force.{axis}" for axis in AXES)))
+ACTION = FeatureSpec("action", (6,), "float32", names=tuple(f"{n}.pos" for n in ACTION_NAMES), semantics=SEMANTICS)
 
-    def recording_predict(self, batch, **kwargs):  # what the server's policy is given, after the processors
-        served_forces.append(batch["observation.force"].clone())
+
+def server_config(checkpoint, *endpoints: str, **flags) -> ForcePolicyServerConfig:
+    return ForcePolicyServerConfig(
+        deployment="press", model=ModelConfig(repo_or_path=str(checkpoint), device="cpu"), semantics=SEMANTICS,
+        execution=ExecutionConfig(action_fps=FPS),
+        features=served_features(STATE), action_feature=ACTION, zenoh=ZenohConfig(listen_endpoints=list(endpoints)),
+        **flags,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("endpoint", "loopback"),
+    [("tcp/127.0.0.1:7447", True), ("tcp/[::1]:7447", True), ("udp/localhost:7447", True), ("tcp/127.3.2.1:1", True),
+     ("tcp/0.0.0.0:7447", False), ("tcp/[::]:7447", False), ("tcp/192.0.2.7:7447", False),
+     ("tcp/robot-server:7447", False)],
+)  # fmt: skip
+def test_an_endpoint_is_on_the_loopback_only_for_loopback_addresses_and_localhost(endpoint, loopback):
+    assert is_loopback(endpoint) is loopback
+
+
+def test_the_server_refuses_endpoints_beyond_the_loopback_unless_told_it_is_safe(checkpoint):
+    with pytest.raises(ConfigError, match=r"\['tcp/0.0.0.0:7447'\] are not on the loopback.*--allow_remote_clients"):
+        server_config(checkpoint, "tcp/127.0.0.1:7447", "tcp/0.0.0.0:7447")
+    assert server_config(checkpoint, "tcp/0.0.0.0:7447", allow_remote_clients=True).allow_remote_clients
+
+
+def test_the_serving_contract_takes_the_force_apart_or_folded_into_the_state(checkpoint):
+    policy = PI0ForcePolicy.from_pretrained(checkpoint)
+    force = FeatureSpec("observation.force", (6,), "float32", semantics=SEMANTICS)
+    policy.validate_chunk_input_features(tuple(served_features(STATE)))
+    policy.validate_chunk_input_features((*served_features(STATE[:7]), force))
+    for short in (STATE[:-1], STATE[:7]):  # one wrench value short; no wrench at all
+        with pytest.raises(ValueError, match=rf"state has shape \({len(short)},\) and there is no 'observation.force'"):
+            policy.validate_chunk_input_features(tuple(served_features(short)))
+    policy.force_adapter_config.force_history = 3
+    with pytest.raises(ValueError, match="force_history=3 needs a reading every control step"):
+        policy.chunk_inference_spec()
+
+
+def test_lerobot_rollout_is_served_chunks_over_the_loopback_with_the_force_the_sensor_read(
+    checkpoint, tmp_path, monkeypatch
+):
+    given, observed = [], []
+    predict, observe = PI0ForcePolicy.predict_action_chunk, WithFTSensor.get_observation
+
+    def recording_predict(self, batch, **kwargs):  # what the served policy is given, after its processors
+        given.append(batch["observation.force"].clone())
         return predict(self, batch, **kwargs)
 
-    monkeypatch.setattr(PI0ForcePolicy, "predict_action_chunk", recording_predict)
-    port = free_port()
-    server = PolicyServer(PolicyServerConfig(host="127.0.0.1", port=port, fps=20))
-    grpc_server = grpc.server(futures.ThreadPoolExecutor(max_workers=4))
-    services_pb2_grpc.add_AsyncInferenceServicer_to_server(server, grpc_server)
-    grpc_server.add_insecure_port(f"127.0.0.1:{port}")
-    grpc_server.start()
-    arm = ForceSimRobotConfig(task="press_pump", image_size=32, fps=20, calibration_dir=tmp_path)
-    robot = WithFTSensorConfig(robot=arm, sensor=ForceSimSensorConfig(), calibration_dir=tmp_path, max_age_s=1.0)
-    client = RobotClient(RobotClientConfig(
-        policy_type="pi0_force", pretrained_name_or_path=str(checkpoint), robot=robot, actions_per_chunk=4,
-        server_address=f"127.0.0.1:{port}", task="press the pump", fps=20, chunk_size_threshold=0.5,
-    ))  # fmt: skip
-    observe = client.robot.get_observation
-
-    def recording_observe():  # what the client's robot observed
-        observation = observe()
-        sent_forces.append(np.array([observation[f"force.{axis}"] for axis in AXES]))
+    def recording_observe(self):  # what the robot's sensor read
+        observation = observe(self)
+        observed.append(np.array([observation[f"force.{axis}.pos"] for axis in AXES]))
         return observation
 
-    client.robot.get_observation = recording_observe
-
-    def stop_after_12_steps() -> None:
-        deadline = time.monotonic() + 120
-        while client.robot.robot.env.steps < 12 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        client.shutdown_event.set()  # ends the control loop; the robot is closed in the thread that opened it
-
-    receiver = threading.Thread(target=client.receive_actions, daemon=True)
+    monkeypatch.setattr(PI0ForcePolicy, "predict_action_chunk", recording_predict)
+    monkeypatch.setattr(WithFTSensor, "get_observation", recording_observe)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    config = server_config(checkpoint, endpoint)
+    runner, identity = load_deployment(config)
+    worker = SessionWorker(runner, deployment=config.deployment, artifact_identity=identity, semantics=SEMANTICS)
+    server = PolicyServer(worker, ZenohTransport(config.zenoh))
+    serving = threading.Thread(target=server.serve, daemon=True)
+    serving.start()
+    given.clear()  # the warm-up's zero observations
+    monkeypatch.setattr(sys, "argv", [
+        "lerobot-rollout", "--strategy.type=base", "--inference.type=remote", f"--inference.endpoint={endpoint}",
+        "--inference.deployment=press", f"--inference.semantics={SEMANTICS}", "--robot.type=with_ft_sensor",
+        "--robot.rollout_names=true", "--robot.max_age_s=1", f"--robot.calibration_dir={tmp_path}",
+        "--robot.robot.type=forcesim", "--robot.robot.task=press_pump", f"--robot.robot.image_size={IMAGE}",
+        "--robot.robot.real_time=false", f"--robot.robot.calibration_dir={tmp_path}", "--robot.sensor.type=forcesim",
+        "--task=press the pump", f"--fps={FPS}", f"--duration={DURATION_S}", "--return_to_initial_position=false",
+        "--play_sounds=false",
+    ])  # fmt: skip
+    handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}  # LeRobot sets its own
     try:
-        assert client.start()
-        receiver.start()
-        threading.Thread(target=stop_after_12_steps, daemon=True).start()
-        client.control_loop(task="press the pump")  # in this thread, as LeRobot's client runs it (EGL rendering)
-        steps = client.robot.robot.env.steps
+        lerobot_rollout.main()
     finally:
-        client.stop()
-        if receiver.is_alive():
-            receiver.join(timeout=10)
-        grpc_server.stop(0)
-    assert steps >= 12  # actions from served chunks moved the simulated arm
-    assert served_forces and sent_forces
-    sent = np.stack(sent_forces)
-    for force in served_forces:  # each force the policy got is one the client's sensor read
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+        server.stop()
+        serving.join(timeout=30)
+    assert not serving.is_alive()
+    assert given and observed  # chunks were served from the robot's observations
+    sensed = np.stack(observed)
+    for force in given:  # the served policy's force is one the sensor read: through the state, the wire and back
         assert force.shape == (1, 6)
-        assert np.abs(sent - force.numpy()).max(axis=1).min() < 1e-5
+        assert np.abs(sensed - force.numpy()).max(axis=1).min() < 1e-5

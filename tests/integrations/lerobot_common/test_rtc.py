@@ -42,3 +42,35 @@ def test_rtc_guided_chunks_of_a_fresh_wrap_equal_the_base_and_read_the_force(hos
     active = wrap_policy(make(host), ForceAdapterConfig(zero_init_output=False, num_experts=2))
     pushed = {**batch, "observation.force": batch["observation.force"] + 1.0}
     assert not torch.allclose(guided_chunk(active, batch), guided_chunk(active, pushed))
+
+
+def trained_rtc_pi05(**overrides) -> torch.nn.Module:
+    torch.manual_seed(0)
+    return SizedPI05Policy(pi05_config(rtc_training_max_delay=2, **overrides))
+
+
+def test_pi05s_training_time_rtc_loss_of_a_fresh_wrap_equals_the_base():
+    """LeRobot 0.7's clean action prefix in training: the wrap's loss keeps the prefix out as the base's does."""
+    batch = tiny_batch()
+    base, wrapped, plain = trained_rtc_pi05(), wrap_policy(trained_rtc_pi05()), trained_rtc_pi05()
+    plain.config.rtc_training_max_delay = 0  # the same weights, no clean prefix
+    losses = []
+    for policy in (base, wrapped, plain):
+        torch.manual_seed(1)
+        losses.append(policy.forward(batch)[0])
+    assert torch.equal(losses[1], losses[0]) and not torch.equal(losses[2], losses[0])
+
+
+def test_pi05s_trained_rtc_chunks_of_a_fresh_wrap_equal_the_base_and_keep_the_previous_prefix():
+    def chunk(policy):
+        left_over = torch.linspace(-1, 1, 3 * CHUNK * 8).reshape(3, CHUNK, 8)
+        torch.manual_seed(1)
+        actions = policy.eval().predict_action_chunk(
+            tiny_batch(), inference_delay=2, prev_chunk_left_over=left_over, execution_horizon=3
+        )
+        return actions, left_over
+
+    trained = RTCConfig(execution_horizon=3, mode="trained")
+    base, left_over = chunk(trained_rtc_pi05(rtc_config=trained))
+    assert torch.equal(base[:, :2], left_over[:, :2, : base.shape[2]])  # the delay's actions are the previous ones
+    assert torch.equal(chunk(wrap_policy(trained_rtc_pi05(rtc_config=trained)))[0], base)

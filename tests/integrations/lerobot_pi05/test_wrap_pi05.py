@@ -55,3 +55,14 @@ def test_state_concat_is_refused_on_a_plain_pi05_and_taken_by_pi05_force():
     policy = PI05ForcePolicy(config)
     assert not hasattr(policy.model, "force_adapter")  # the force goes into the prompt, by the processors
     assert torch.isfinite(seeded(lambda: policy.forward(tiny_batch()))[0])
+
+
+@pytest.mark.parametrize("memory", ["use_visual_memory", "use_proprioceptive_memory"])
+def test_pi05s_memory_is_refused_naming_the_option(memory):
+    """The split pass embeds the current frame only; pi05's memory would be dropped without a word."""
+    with pytest.raises(ConfigError, match=rf"does not support pi05's memory \({memory}=True\)"):
+        wrap_policy(SizedPI05Policy(tiny_config(**{memory: True})), ACTIVE)
+    settings = tiny_settings() | {memory: True}
+    settings["input_features"]["observation.force"] = PolicyFeature(FeatureType.ENV, (6,))
+    with pytest.raises(ConfigError, match=rf"\({memory}=True\)"):
+        PI05ForceConfig.tiny(**settings)

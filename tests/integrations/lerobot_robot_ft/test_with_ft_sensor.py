@@ -5,7 +5,7 @@ import time
 from dataclasses import dataclass
 
 import draccus
-import fake_arm  # noqa: F401  (registers fake_arm)
+import fake_arm  # registers fake_arm
 import numpy as np
 import pytest
 from lerobot.robots import RobotConfig, make_robot_from_config
@@ -199,3 +199,22 @@ def test_the_config_round_trips_through_draccus_as_lerobot_saves_configs(tmp_pat
     assert encoded["type"] == "with_ft_sensor" and encoded["robot"]["type"] == "fake_arm"
     assert encoded["sensor"]["type"] == "netft"
     assert draccus.decode(RobotConfig, encoded) == config
+
+
+@pytest.mark.parametrize("rollout_names", [False, True])
+def test_lerobot_rollouts_hold_reaches_the_robot_and_position_hold_only_for_position_actions(
+    tmp_path, monkeypatch, rollout_names
+):
+    held = []
+    monkeypatch.setattr(fake_arm.FakeArm, "supports_position_hold", True, raising=False)
+    monkeypatch.setattr(fake_arm.FakeArm, "supports_command_hold", True, raising=False)
+    monkeypatch.setattr(fake_arm.FakeArm, "hold", lambda self: held.append(True), raising=False)
+    with NetFTEmulator(wrench=lambda t: WRENCH) as device:
+        robot = robot_from_flags(device, tmp_path, f"--robot.rollout_names={str(rollout_names).lower()}")
+        assert robot.supports_command_hold and robot.supports_position_hold  # its actions end in .pos already
+        robot.hold()
+        assert held == [True]
+        monkeypatch.setattr(fake_arm.FakeArm, "action_features", property(lambda self: {"dx": float}))
+        delta = robot_from_flags(device, tmp_path, f"--robot.rollout_names={str(rollout_names).lower()}")
+        # renamed dx.pos by rollout_names: a delta, which position hold would resend as a target
+        assert delta.supports_position_hold is (not rollout_names) and delta.supports_command_hold
