@@ -349,7 +349,7 @@ def medium_size(name: str, repeats: int, threads: int) -> dict:
 
 
 def cuda_bf16(repeats: int) -> dict:
-    config = PI0Config(device="cuda", dtype="bfloat16", **features(cameras=3, image=224))
+    config = PI0Config(device="cuda", dtype=torch.bfloat16, **features(cameras=3, image=224))
     with torch.device("cuda"):
         policy = PI0Policy(config)
     batch = {k: v.cuda() for k, v in make_batch(config, 224).items()}

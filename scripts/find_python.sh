@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Print a Python 3.12 interpreter: $PYTHON if set, else python3.12 on PATH, else pyenv's versions folder.
-# (LeRobot 0.6.1 needs Python 3.12; a pyenv shim on PATH may exist but refuse to run.)
+# (LeRobot 0.7.1 needs Python >= 3.12; the set-up uses 3.12. A pyenv shim on PATH may exist but refuse to run.)
 set -u
 works() { "$1" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' >/dev/null 2>&1; }
 if [ -n "${PYTHON:-}" ]; then

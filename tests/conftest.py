@@ -14,7 +14,6 @@ sys.path.insert(0, str(HELPERS))
 os.environ["HF_HUB_OFFLINE"] = "1"
 os.environ["HF_HUB_CACHE"] = tempfile.mkdtemp(prefix="force-adapter-hub-")
 os.environ["HF_LEROBOT_HOME"] = tempfile.mkdtemp(prefix="force-adapter-lerobot-")
-os.environ.setdefault("WANDB_MODE", "disabled")
 
 import pytest
 import torch
@@ -28,8 +27,8 @@ ROOT = Path(__file__).parents[1]
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Run from a scratch folder from before collection on: some modules write at import time (LeRobot's
-    async-inference classes create ``logs/`` in the working folder). A pytest-xdist controller stays put,
+    """Run from a scratch folder from before collection on, in case a module writes into the working folder
+    at import time. A pytest-xdist controller stays put,
     since its workers start in its working folder and resolve the test paths from there; each worker then
     moves itself."""
     is_xdist_controller = bool(getattr(config.option, "numprocesses", None)) and not hasattr(config, "workerinput")

@@ -149,8 +149,6 @@ def subprocess_env(threads: int = 1) -> dict[str, str]:
     """The environment of every subprocess: offline, ``threads`` torch threads, no PEFT version warning."""
     env = dict(os.environ)
     env.update({
-        "OMP_NUM_THREADS": str(threads), "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1",
-        # peft 0.22 warns that transformers < 5.6 is deprecated; LeRobot 0.6.1 pins transformers < 5.6.
-        "PYTHONWARNINGS": "ignore::FutureWarning",
+        "OMP_NUM_THREADS": str(threads), "HF_HUB_OFFLINE": "1", "PYTHONUNBUFFERED": "1",
     })  # fmt: skip
     return env

@@ -18,7 +18,7 @@ from typing import Any
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from torch import nn
 
-from force_adapter import ForceAdapterConfig
+from force_adapter import ConfigError, ForceAdapterConfig
 
 PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"  # what pi0's and pi05's own processors use
 
@@ -40,7 +40,20 @@ class ForceConfigMixin:
         self.force_normalization = NormalizationMode(self.force_normalization)
         if Path(self.tokenizer).is_dir():  # saved processors must find it from any working directory
             self.tokenizer = str(Path(self.tokenizer).resolve())
+        self._mirror_tokenizer()
         self.normalization_mapping = {**self.normalization_mapping, FeatureType.ENV.value: self.force_normalization}
+
+    def _mirror_tokenizer(self) -> None:
+        """LeRobot 0.7's pi0 and pi05 name their prompt tokenizer ``text_tokenizer_name`` (its own processor
+        factories read it): kept equal to ``tokenizer``, and refused if set to another one."""
+        if not hasattr(self, "text_tokenizer_name"):
+            return
+        if self.text_tokenizer_name not in (PALIGEMMA_TOKENIZER, self.tokenizer):
+            raise ConfigError(
+                f"text_tokenizer_name={self.text_tokenizer_name!r} differs from tokenizer={self.tokenizer!r}: "
+                f"{self.type} tokenizes the prompt with --policy.tokenizer; set that one"
+            )
+        self.text_tokenizer_name = self.tokenizer
 
     @staticmethod
     def model_sizes(model: nn.Module) -> dict[str, Any]:

@@ -33,6 +33,7 @@ def parse(monkeypatch, *flags: str) -> TrainPipelineConfig:
         ("--policy.force_adapter.router_jitter=1.5", "`force_adapter`", "router_jitter must be < 1"),
         ("--policy.depth=0", "`policy`", "depth must be a positive int, got 0"),
         ("--policy.n_action_steps=100", "`policy`", "n_action_steps (100) cannot be greater than chunk_size (50)"),
+        ("--policy.text_tokenizer_name=other/tok", "`policy`", "differs from tokenizer='google/paligemma-3b-pt-224'"),
     ],
 )
 def test_an_invalid_value_prints_its_reason_and_path(monkeypatch, capsys, flag, path, message):
@@ -47,3 +48,9 @@ def test_an_invalid_value_prints_its_reason_and_path(monkeypatch, capsys, flag, 
 def test_valid_nested_values_still_parse(monkeypatch):
     cfg = parse(monkeypatch, "--policy.force_adapter.top_k=2", "--policy.depth=3")
     assert cfg.policy.force_adapter.top_k == 2 and cfg.policy.depth == 3
+
+
+def test_lerobots_text_tokenizer_name_follows_the_tokenizer(monkeypatch, tmp_path):
+    """LeRobot 0.7's own pi0 processors read ``text_tokenizer_name``: they then use the same tokenizer."""
+    cfg = parse(monkeypatch, f"--policy.tokenizer={tmp_path}")
+    assert cfg.policy.text_tokenizer_name == cfg.policy.tokenizer == str(tmp_path.resolve())
