@@ -20,6 +20,8 @@ from torch import nn
 
 from force_adapter import ConfigError, ForceAdapterConfig
 
+from .weights import FORCE_CONFIG_FILE
+
 PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"  # what pi0's and pi05's own processors use
 
 
@@ -54,6 +56,12 @@ class ForceConfigMixin:
                 f"{self.type} tokenizes the prompt with --policy.tokenizer; set that one"
             )
         self.text_tokenizer_name = self.tokenizer
+
+    def _save_pretrained(self, save_directory: Path) -> None:
+        """The config, and ``force_adapter.json`` beside it: so that every checkpoint LeRobot writes loads
+        force-aware, those of sharded runs too (their DCP layout saves the config, not the policy)."""
+        super()._save_pretrained(save_directory)
+        (Path(save_directory) / FORCE_CONFIG_FILE).write_text(self.force_adapter.to_json())
 
     @staticmethod
     def model_sizes(model: nn.Module) -> dict[str, Any]:

@@ -118,6 +118,25 @@ def test_a_wrapped_pi0_is_saved_as_the_equal_pi0_force_checkpoint(make_policy, m
     assert type(ForceAwarePI0Policy.from_pretrained(tmp_path)) is PI0ForcePolicy
 
 
+def test_a_checkpoint_of_the_config_and_weights_alone_loads_force_aware(make_policy, make_batch, tmp_path):
+    """What a sharded LeRobot 0.7 run writes (``--checkpoint_format=dcp``): the config, never the policy's files."""
+    policy = PI0ForcePolicy.from_pretrained(save_wrapped(make_policy(), tmp_path / "full")).eval()
+    policy.config.save_pretrained(tmp_path / "dcp")
+    save_file(policy.state_dict(), tmp_path / "dcp" / "model.safetensors")  # as dcp_to_safetensors makes it
+    assert json.loads((tmp_path / "dcp" / "force_adapter.json").read_text())["num_experts"] == 3
+    loaded = PI0ForcePolicy.from_pretrained(tmp_path / "dcp")
+    batch = make_batch()
+    assert loaded.force_adapter_config == policy.force_adapter_config
+    assert torch.equal(
+        seeded(lambda: loaded.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch))
+    )
+
+
+def save_wrapped(base, folder):
+    wrap_policy(base, ForceAdapterConfig(zero_init_output=False, num_experts=3)).save_pretrained(folder)
+    return folder
+
+
 def test_the_pi0_force_config_of_lerobots_own_pi0_builds_the_same_model():
     from types import SimpleNamespace
 
