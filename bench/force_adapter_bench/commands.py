@@ -17,17 +17,25 @@ from .plan import FORCE_REPLAY, FORCE_ZERO, NOISY_SENSOR, VARIANT_PREFIX, Plan
 BIN = Path(sys.executable).parent  # the console scripts of this environment
 
 
+def folder_name(name: str) -> str:
+    """A task, policy or condition name as a path component: an identifier, so that no path it makes
+    leaves the run's folders or names a parent (``""``, ``..``)."""
+    if not name.isidentifier():
+        raise ValueError(f"{name!r} cannot name a folder of the run: names must be identifiers (letters, digits, _)")
+    return name
+
+
 @dataclass(frozen=True)
 class Layout:
     output: Path
     results: Path
 
     def dataset(self, task: str) -> Path:
-        return self.output / "data" / task
+        return self.output / "data" / folder_name(task)
 
     def windowed_dataset(self, task: str, name: str) -> Path:
         """The task's dataset with the force windows the compared policy ``name`` trains on."""
-        return self.output / "data" / f"{task}__{name}"
+        return self.output / "data" / f"{folder_name(task)}__{folder_name(name)}"
 
     def force_traces(self, task: str) -> Path:
         return self.output / "data" / f"{task}_force_traces.npy"
@@ -37,16 +45,16 @@ class Layout:
         return self.output / "tokenizer"
 
     def train_dir(self, task: str, fusion: str) -> Path:
-        return self.output / "train" / task / fusion
+        return self.output / "train" / folder_name(task) / folder_name(fusion)
 
     def checkpoint(self, task: str, fusion: str) -> Path:
         return self.train_dir(task, fusion) / "checkpoints" / "last" / "pretrained_model"
 
     def eval_dir(self, task: str, fusion: str, condition: str) -> Path:
-        return self.output / "eval" / task / fusion / condition
+        return self.output / "eval" / folder_name(task) / folder_name(fusion) / folder_name(condition)
 
     def cell_result(self, task: str, fusion: str, condition: str) -> Path:
-        return self.results / "cells" / f"{task}__{fusion}__{condition}.json"
+        return self.results / "cells" / f"{folder_name(task)}__{folder_name(fusion)}__{folder_name(condition)}.json"
 
     def stage_record(self, stage: str) -> Path:
         """The marker a finished stage leaves (its wall time), under ``output``."""

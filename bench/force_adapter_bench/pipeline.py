@@ -108,11 +108,21 @@ def _mark(layout: Layout, stage: str, **details: Any) -> None:
     path.write_text(json.dumps(details, indent=2))
 
 
+def remove_stage_folder(folder: Path, layout: Layout) -> None:
+    """Delete a stage's own folder, which must lie at least three levels inside the output folder
+    (``data/<task>``, ``train/<task>/<fusion>``, ``eval/<task>/<fusion>/<condition>``): a name that
+    escapes it or names a parent (``..``, ``""``) is refused before anything is deleted."""
+    output, target = layout.output.resolve(), folder.resolve()
+    if not target.is_relative_to(output) or len(target.relative_to(output).parts) < 2 or ".." in folder.parts:
+        raise StageFailed(f"refusing to delete {folder}: it is not a stage's folder inside {layout.output}")
+    shutil.rmtree(target)
+
+
 def _record(plan: Plan, layout: Layout, runner: ProcessRunner, task: str) -> None:
     stage = f"record/{task}"
     root = layout.dataset(task)
     if root.exists():  # an interrupted recording: recording is reproducible, so start it again
-        shutil.rmtree(root)
+        remove_stage_folder(root, layout)
     start = time.perf_counter()
     runner.run(commands.record_argv(plan, layout, task), layout.log(stage))
     episodes = write_force_traces(root, layout.force_traces(task))
@@ -158,7 +168,7 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
         argv = commands.resume_argv(layout, task, fusion)
     else:
         if folder.exists():  # started but never checkpointed: lerobot-train refuses an existing folder
-            shutil.rmtree(folder)
+            remove_stage_folder(folder, layout)
         argv = commands.train_argv(plan, layout, task, fusion, device)
     start = time.perf_counter()
     partial.parent.mkdir(parents=True, exist_ok=True)
@@ -217,7 +227,7 @@ def _evaluate(
     stage = f"eval/{task}/{fusion}/{condition}"
     folder = layout.eval_dir(task, fusion, condition)
     if folder.exists():  # an interrupted evaluation: its metrics file may hold a part of the episodes
-        shutil.rmtree(folder)
+        remove_stage_folder(folder, layout)
     folder.mkdir(parents=True)
     start = time.perf_counter()
     runner.run(commands.eval_argv(plan, layout, task, fusion, condition, device), layout.log(stage))

@@ -239,6 +239,9 @@ def _typed(name: str, value: Any, kind: type) -> Any:
 
 
 def _validate(plan: Plan) -> None:
+    for what, name in (("name", plan.name), *(("variant", variant) for variant in plan.variants)):
+        if not name.isidentifier():
+            raise ValueError(f"plan: {what} {name!r} must be an identifier (letters, digits, _): it names folders")
     if not plan.tasks:
         raise ValueError("plan: tasks must name at least one task")
     for key, tasks in (("tasks", plan.tasks), ("vocabulary", plan.vocabulary)):

@@ -8,7 +8,7 @@ import time
 
 import pytest
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.pipeline import build_stages, claim_folder, write_force_traces
+from force_adapter_bench.pipeline import build_stages, claim_folder, remove_stage_folder, write_force_traces
 from force_adapter_bench.plan import parse_plan
 from force_adapter_bench.scheduler import ProcessRunner, Stage, StageFailed, run_stages
 
@@ -210,3 +210,20 @@ def test_a_training_segment_killed_outright_still_counts_until_its_log_was_last_
     pipeline._train(plan, layout, FakeRunner(layout, reach=4), "cpu", "press_pump", "none")
     wall = json.loads(layout.stage_record(stage).read_text())["wall_s"]
     assert 650 <= wall < 660 and not partial.exists()
+
+
+@pytest.mark.parametrize("name", ["", "..", "../../../x"])
+def test_no_stage_deletes_a_folder_that_is_not_its_own(tmp_path, name):
+    """Names are checked when the plan loads; the deletion checks its folder again, so nothing else is lost."""
+    layout = Layout(tmp_path / "out", tmp_path / "out" / "results")
+    other = layout.train_dir("press_pump", "none")
+    other.mkdir(parents=True)
+    (tmp_path / "x").mkdir()
+    with pytest.raises(ValueError, match=f"{name!r} cannot name a folder of the run"):
+        layout.train_dir("press_pump", name)
+    for folder in (layout.output / "train", layout.output / "train" / ".." / ".." / "x", tmp_path / "x"):
+        with pytest.raises(StageFailed, match="refusing to delete"):
+            remove_stage_folder(folder, layout)
+    assert other.is_dir() and (tmp_path / "x").is_dir()
+    remove_stage_folder(other, layout)
+    assert not other.exists() and layout.output.is_dir()

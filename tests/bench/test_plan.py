@@ -83,6 +83,10 @@ def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_general
         (MINIMAL + '[published]\nsource = "p"\nsuccess = {insert_plug = {none = 0.4}}\n', "names task 'insert_plug'"),
         (MINIMAL + '[published]\nsource = "p"\nsuccess = {press_pump = {film = 0.4}}\n', r"names \['film'\]"),
         (MINIMAL + '[published]\nsource = "p"\nsuccess = {press_pump = {none = 45}}\n', "rate in \\[0, 1\\], got 45"),
+        # names that become folders: a variant "" was another policy's training folder, "../.." outside the output
+        (MINIMAL.replace('"t"', '"../../x"'), r"name '../../x' must be an identifier"),
+        (MINIMAL + '[variants.""]\nfusion = "fvlmoe"\n', "variant '' must be an identifier"),
+        (MINIMAL + '[variants."../../../x"]\nfusion = "fvlmoe"\n', r"variant '../../../x' must be an identifier"),
     ],
 )
 def test_bad_plans_are_refused_naming_the_field(text, message):
