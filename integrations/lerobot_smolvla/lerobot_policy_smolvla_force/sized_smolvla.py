@@ -67,6 +67,11 @@ class SizedSmolVLAConfig(SmolVLAConfig):
             raise ConfigError(str(error)) from error
         for name in SIZE_FIELDS:
             check_positive_int(name, getattr(self, name))
+        for width, heads in (("vlm_width", "vlm_heads"), ("vision_width", "vision_heads")):
+            if getattr(self, width) % getattr(self, heads):  # transformers would refuse it only when building
+                raise ConfigError(
+                    f"{width} ({getattr(self, width)}) must be a multiple of {heads} ({getattr(self, heads)})"
+                )
         if self.vlm_heads % self.vlm_kv_heads:
             raise ConfigError(f"vlm_kv_heads ({self.vlm_kv_heads}) must divide vlm_heads ({self.vlm_heads})")
         if self.num_vlm_layers > self.vlm_depth:

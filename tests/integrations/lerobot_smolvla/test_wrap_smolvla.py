@@ -1,10 +1,11 @@
 """What is specific to the SmolVLA host: the force's time axis, select_action's own path, state_concat."""
 
+import pytest
 import torch
-from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
+from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig, SizedSmolVLAPolicy
 from lerobot_policy_smolvla_force.testing import tiny_config
 
-from force_adapter import ForceAdapterConfig, wrap_policy
+from force_adapter import ConfigError, ForceAdapterConfig, wrap_policy
 from force_adapter_lerobot.testing import tiny_batch
 
 ACTIVE = ForceAdapterConfig(zero_init_output=False, num_experts=2)
@@ -44,3 +45,14 @@ def test_state_concat_appends_the_force_to_the_state_before_its_projection():
     assert state.shape == (3, 12)
     torch.testing.assert_close(state[:, 5:11], batch["observation.force"])
     assert torch.equal(state[:, :5], batch["observation.state"]) and not state[:, 11:].any()
+
+
+@pytest.mark.parametrize(
+    ("sizes", "message"),
+    [({"vlm_width": 64, "vlm_heads": 15, "vlm_kv_heads": 5}, r"vlm_width \(64\) must be a multiple of vlm_heads \(15\)"),
+     ({"vision_width": 32, "vision_heads": 3}, r"vision_width \(32\) must be a multiple of vision_heads \(3\)")],
+)  # fmt: skip
+def test_widths_that_do_not_split_into_heads_are_refused_at_creation_naming_both_fields(sizes, message):
+    """Before, a width of 64 with SmolVLA's 15 heads passed and failed later inside transformers."""
+    with pytest.raises(ConfigError, match=message):
+        SizedSmolVLAConfig.tiny(**sizes)
