@@ -18,9 +18,6 @@ $(STAMP): pyproject.toml integrations/lerobot_common/pyproject.toml integrations
 	fi
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_common -e integrations/lerobot_pi0 -e integrations/lerobot_pi05 -e integrations/lerobot_smolvla -e integrations/lerobot_robot_ft -e sim -e bench
-	@# torchcodec finds no FFmpeg libraries here and LeRobot falls back to pyav after a 100-line traceback;
-	@# without torchcodec LeRobot picks pyav with a one-line warning.
-	$(BIN)/python -m pip uninstall --quiet --yes torchcodec
 	@touch $@
 
 test: $(STAMP)
