@@ -37,6 +37,17 @@ def test_the_ablations_plan_compares_every_fusion_with_the_paper_plans_runs_as_i
     assert ablations.eval.episodes >= 50 and ablations.eval.sensitivity
 
 
+def test_the_recheck_plan_is_the_paper_plans_press_pump_fvlmoe_run():
+    """Same recording, tokenizer words, model, training and evaluation seeds: only the software differs."""
+    recheck, paper = load_plan("paper_press_pump_fvlmoe"), load_plan("paper")
+    assert (recheck.tasks, recheck.fusions, recheck.policy_type) == (("press_pump",), ("fvlmoe",), paper.policy_type)
+    assert set(recheck.vocabulary_tasks) == set(paper.vocabulary_tasks) and recheck.image_size == paper.image_size
+    assert (recheck.record, recheck.train) == (paper.record, paper.train)
+    evaluation = ("seed", "episodes", "batch_size")
+    assert [getattr(recheck.eval, key) for key in evaluation] == [getattr(paper.eval, key) for key in evaluation]
+    assert recheck.cells() == [("press_pump", "fvlmoe", NOMINAL)]
+
+
 def test_published_rates_are_read_and_leave_the_plans_digest_alone():
     published = parse_plan(MINIMAL + '[published]\nsource = "a paper"\nsuccess = {press_pump = {fvlmoe = 0.8}}\n')
     assert published.published.success == {"press_pump": {"fvlmoe": 0.8}} and published.published.source == "a paper"
@@ -104,7 +115,7 @@ def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
         load_plan(tmp_path / "missing.toml")
 
 
-@pytest.mark.parametrize("name", ["demo", "paper", "hosts_pi05", "hosts_smolvla", "ablations"])
+@pytest.mark.parametrize("name", ["demo", "paper", "hosts_pi05", "hosts_smolvla", "ablations", "paper_press_pump_fvlmoe"])
 def test_each_shipped_plans_policy_fields_build_its_policy_type(name):
     import lerobot_policy_pi0_force  # noqa: F401
     import lerobot_policy_pi05_force  # noqa: F401  (registers the types, as LeRobot's plugin discovery does)
