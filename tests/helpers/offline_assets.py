@@ -71,15 +71,20 @@ def force_features(use_videos: bool = False) -> dict:
     }
 
 
-def make_force_dataset(root: Path, episodes: int = 2, seed: int = 0) -> LeRobotDataset:
-    """Episodes in which the action's sign follows the vertical force: a policy must read the force."""
+def make_force_dataset(
+    root: Path, episodes: int = 2, seed: int = 0, nan_at: tuple[int, int] | None = None
+) -> LeRobotDataset:
+    """Episodes in which the action's sign follows the vertical force: a policy must read the force
+    (``nan_at``: an (episode, frame) whose force reading is NaN, as a failed sensor read)."""
     rng = np.random.default_rng(seed)
     dataset = LeRobotDataset.create(
         repo_id="local/force_tiny", fps=FPS, root=root, features=force_features(), use_videos=False
     )
-    for _ in range(episodes):
-        for _ in range(FRAMES):
+    for episode in range(episodes):
+        for frame in range(FRAMES):
             force = rng.normal(size=6).astype(np.float32)
+            if (episode, frame) == nan_at:
+                force[2] = np.nan
             action = np.full(ACTION_DIM, np.sign(force[2]), dtype=np.float32) + 0.1 * rng.normal(size=ACTION_DIM)
             dataset.add_frame({
                 "observation.images.front": rng.integers(0, 255, (IMAGE, IMAGE, 3), dtype=np.uint8),

@@ -74,7 +74,17 @@ def add_force_windows(
     clash = sorted({HISTORY_KEY, FUTURE_KEY} & set(features))
     if clash:
         raise ValueError(f"dataset {input_root} already has {clash}; write the windows from the dataset without them")
-    force, episodes, _ = read_column(source, FORCE_KEY)
+    force, episodes, frames = read_column(source, FORCE_KEY)
+    bad = np.flatnonzero(~np.isfinite(force).all(axis=1))
+    if bad.size:  # it would be copied into the windows of the next frames
+        where = ", ".join(f"episode {episodes[i]} frame {frames[i]}" for i in bad[:5])
+        raise ValueError(f"{input_root}: {FORCE_KEY} is not finite in {bad.size} frames ({where}); nothing was written")
+    longest = int(np.bincount(episodes).max())
+    for flag, readings in (("--history", history), ("--future", future)):
+        if readings > longest:  # every window would be mostly the first or last reading repeated
+            raise ValueError(
+                f"{flag} {readings} is longer than every episode (the longest has {longest} frames); nothing was written"
+            )
     add = {}
     if history > 1:
         add[HISTORY_KEY] = windows(force, episodes, np.arange(1 - history, 1))

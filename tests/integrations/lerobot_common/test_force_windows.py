@@ -58,3 +58,21 @@ def test_bad_requests_write_nothing_and_say_why(source, tmp_path, capsys, args, 
             args += [flag, value]
     assert main(args) == 2
     assert message in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("flag", ["--history", "--future"])
+def test_a_window_longer_than_every_episode_is_refused(source, tmp_path, capsys, flag):
+    args = ["--input-root", str(source), "--output-root", str(tmp_path / "out"), flag, str(FRAMES + 1)]
+    assert main(args) == 2
+    assert (
+        f"{flag} {FRAMES + 1} is longer than every episode (the longest has {FRAMES} frames)" in capsys.readouterr().err
+    )
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_reading_that_is_not_finite_is_refused_naming_its_episode_and_frame(tmp_path, capsys):
+    """It would be copied into the next frames' windows, and training would fail naming batch indices."""
+    make_force_dataset(tmp_path / "nan", episodes=2, nan_at=(1, 2))
+    assert main(["--input-root", str(tmp_path / "nan"), "--output-root", str(tmp_path / "out"), "--history", "3"]) == 2
+    assert "observation.force is not finite in 1 frames (episode 1 frame 2)" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
