@@ -82,7 +82,9 @@ def tokenizer_argv(plan: Plan, layout: Layout) -> list[str]:
     datasets = [arg for task in plan.tasks for arg in ("--dataset-root", str(layout.dataset(task)))]
     texts = [TASKS[task].instruction for task in plan.vocabulary_tasks[len(plan.tasks) :]]
     extra = [arg for text in texts + PROMPT_TEXT.get(plan.policy_type, []) for arg in ("--extra-text", text)]
-    return [str(BIN / "force-adapter-build-tokenizer"), *datasets, *extra, "--output", str(layout.tokenizer)]
+    vocab = plan.train.policy.get("vocab_size")
+    limit = ["--max-vocab", str(vocab)] if vocab is not None else []  # refused here, not at lerobot-train's step 1
+    return [str(BIN / "force-adapter-build-tokenizer"), *datasets, *extra, *limit, "--output", str(layout.tokenizer)]
 
 
 def windows_argv(plan: Plan, layout: Layout, task: str, name: str) -> list[str]:

@@ -34,6 +34,9 @@ class ForceConfigMixin:
     force_normalization: NormalizationMode = NormalizationMode.MEAN_STD
     # The prompt's tokenizer: a hub id or a local folder (force-adapter-build-tokenizer makes one offline).
     tokenizer: str = PALIGEMMA_TOKENIZER
+    # The dataset's force windows the adapter trains on (history, future), key -> [steps, force_dim]: taken out
+    # of the input features, since an env or robot never observes them (the policy keeps its own window).
+    force_window_features: dict[str, PolicyFeature] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -81,7 +84,12 @@ class ForceConfigMixin:
             force = PolicyFeature(type=FeatureType.ENV, shape=(adapter.force_dim,))
             values["input_features"].setdefault(adapter.force_key, force)
         mode = base.normalization_mapping.get(FeatureType.ENV.value, NormalizationMode.MEAN_STD)
-        return cls(**values | {"force_adapter": adapter, "force_normalization": mode})
+        config = cls(**values | {"force_adapter": adapter, "force_normalization": mode})
+        dim = adapter.force_dim
+        config.force_window_features = {
+            key: PolicyFeature(FeatureType.ENV, (steps, dim)) for key, steps in config.force_windows().items()
+        }
+        return config
 
     @property
     def force_key(self) -> str:
@@ -121,15 +129,16 @@ class ForceConfigMixin:
             windows[adapter.future_force_key] = self.chunk_size
         return windows
 
-    def window_features(self) -> dict[str, PolicyFeature]:
-        """The force windows as features [steps, force_dim], typed ENV (normalized as the force)."""
-        dim = self.force_adapter.force_dim
-        return {key: PolicyFeature(FeatureType.ENV, (steps, dim)) for key, steps in self.force_windows().items()}
-
     def _take_force_window(self, key: str, steps: int) -> None:
-        """A window column [steps, force_dim] the dataset adds to the input features is checked and taken
-        out of them: it is a training target or input derived from the force, never an observation (at
-        inference the policy keeps its own window), so an env or robot is not asked for it."""
-        feature, dim = self.input_features.pop(key, None), self.force_adapter.force_dim
-        if feature is not None and tuple(feature.shape) != (steps, dim):
+        """A window column [steps, force_dim] of the dataset: checked and moved from the input features into
+        ``force_window_features`` (kept there by a saved config); refused if the dataset lacks it."""
+        feature = self.input_features.pop(key, None) or self.force_window_features.get(key)
+        dim = self.force_adapter.force_dim
+        if feature is None:
+            raise ValueError(
+                f"{self.type} trains on {key!r} ({steps} readings of the force), but the input features are "
+                f"{sorted(self.input_features)}; add the windows to the dataset with force-adapter-force-windows"
+            )
+        if tuple(feature.shape) != (steps, dim):
             raise ValueError(f"feature {key!r} must have shape ({steps}, {dim}), got {tuple(feature.shape)}")
+        self.force_window_features[key] = PolicyFeature(FeatureType.ENV, tuple(feature.shape))

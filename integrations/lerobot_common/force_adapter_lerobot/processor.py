@@ -26,6 +26,8 @@ from lerobot.processor import (
 from lerobot.processor.factory import DefaultPolicyProcessorSteps
 from lerobot.utils.constants import OBS_STATE
 
+from force_adapter import ConfigError
+
 logger = logging.getLogger(__name__)
 REQUIRED_STATS = {
     NormalizationMode.MEAN_STD: ("mean", "std"),
@@ -170,7 +172,7 @@ def force_processor_steps(
     LeRobot's default steps, whose normalizer also normalizes the force windows as the force."""
     force = force_shape_step(config, dataset_stats)
     with_windows = copy.copy(config)
-    with_windows.input_features = {**config.input_features, **config.window_features()}
+    with_windows.input_features = {**config.input_features, **config.force_window_features}
     return force, make_default_policy_processor_steps(with_windows, force_window_stats(config, dataset_stats))
 
 
@@ -196,10 +198,18 @@ def force_window_stats(config: Any, dataset_stats: dict[str, dict[str, Any]] | N
 
 
 def prompt_tokenizer(config: Any, padding: str = "max_length") -> TokenizerProcessorStep:
-    """The prompt's tokenizer step, with the config's ``tokenizer`` (a hub id or a local folder)."""
-    return TokenizerProcessorStep(
+    """The prompt's tokenizer step, with the config's ``tokenizer`` (a hub id or a local folder); refused
+    if it has more tokens than the model embeds (``vocab_size``): their ids would index past the embedding."""
+    step = TokenizerProcessorStep(
         tokenizer_name=config.tokenizer, max_length=config.tokenizer_max_length, padding_side="right", padding=padding
     )
+    size = step.input_tokenizer.vocab_size  # its base vocabulary: added tokens (PaliGemma's <image>) are not text's
+    if size > config.vocab_size:
+        raise ConfigError(
+            f"the tokenizer {config.tokenizer!r} has {size} tokens, more than the model's vocab_size "
+            f"({config.vocab_size}); set --policy.vocab_size={size} or build the tokenizer with --max-vocab"
+        )
+    return step
 
 
 def relative_action_steps(config: Any) -> tuple[RelativeActionsProcessorStep, AbsoluteActionsProcessorStep]:

@@ -145,7 +145,8 @@ def test_force_windows_are_normalized_reading_by_reading_with_the_forces_statist
     expected = (FORCE - STATS["observation.force"]["mean"]) / 2.0
     torch.testing.assert_close(batch["observation.force_history"], expected.expand(1, 3, 6), rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(batch["observation.force_future"][0, -1], expected[0], rtol=1e-5, atol=1e-6)
-    assert config.input_features["observation.force_history"].type is FeatureType.ENV
+    assert config.force_window_features["observation.force_history"].type is FeatureType.ENV
+    assert "observation.force_history" not in config.input_features  # an env never observes it
 
 
 def test_a_history_without_its_window_feature_is_refused_naming_the_converter():

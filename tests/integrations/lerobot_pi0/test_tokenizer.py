@@ -14,6 +14,7 @@ from test_modeling_pi0_force import force_config
 from test_processor_pi0_force import STATS
 from transformers import AutoTokenizer
 
+from force_adapter import ConfigError
 from force_adapter_lerobot.tokenizer import build_tokenizer, main
 
 BIN = Path(sys.executable).parent
@@ -62,3 +63,20 @@ def test_pi0_force_tokenizes_with_a_local_tokenizer_that_reloads_from_anywhere(t
     monkeypatch.chdir(os.path.dirname(tmp_path))
     reloaded = PolicyProcessorPipeline.from_pretrained(tmp_path / "saved", config_filename="policy_preprocessor.json")
     assert torch.equal(reloaded(batch)["observation.language.tokens"][0], tokens)
+
+
+def test_a_tokenizer_larger_than_the_models_vocabulary_is_refused_at_start_up_naming_both_sizes(tmp_path):
+    """Before, lerobot-train crashed at step 1 with an IndexError in the embedding."""
+    words = [f"w{k}" for k in range(40)]
+    size = build_tokenizer([" ".join(words)], tmp_path / "tok")
+    with pytest.raises(ConfigError, match=rf"has {size} tokens, more than the model's vocab_size \(32\)"):
+        make_pi0_force_pre_post_processors(force_config(tokenizer=str(tmp_path / "tok"), vocab_size=32), STATS)
+    make_pi0_force_pre_post_processors(force_config(tokenizer=str(tmp_path / "tok"), vocab_size=size), STATS)
+
+
+def test_the_bench_builds_its_tokenizer_within_the_plans_vocab_size():
+    from force_adapter_bench.commands import Layout, tokenizer_argv
+    from force_adapter_bench.plan import load_plan
+
+    argv = tokenizer_argv(load_plan("paper"), Layout(Path("/o"), Path("/r")))
+    assert argv[argv.index("--max-vocab") + 1] == str(load_plan("paper").train.policy["vocab_size"])
