@@ -115,7 +115,9 @@ def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
         load_plan(tmp_path / "missing.toml")
 
 
-@pytest.mark.parametrize("name", ["demo", "paper", "hosts_pi05", "hosts_smolvla", "ablations", "paper_press_pump_fvlmoe"])
+@pytest.mark.parametrize(
+    "name", ["demo", "paper", "hosts_pi05", "hosts_smolvla", "ablations", "paper_press_pump_fvlmoe"]
+)
 def test_each_shipped_plans_policy_fields_build_its_policy_type(name):
     import lerobot_policy_pi0_force  # noqa: F401
     import lerobot_policy_pi05_force  # noqa: F401  (registers the types, as LeRobot's plugin discovery does)
