@@ -126,6 +126,10 @@ def _record(plan: Plan, layout: Layout, runner: ProcessRunner, task: str) -> Non
     start = time.perf_counter()
     runner.run(commands.record_argv(plan, layout, task), layout.log(stage))
     episodes = write_force_traces(root, layout.force_traces(task))
+    if episodes != plan.record.episodes:  # never train on fewer episodes than the report says
+        raise StageFailed(
+            f"{stage} holds {episodes} episodes, not the plan's {plan.record.episodes}; see {layout.log(stage)}"
+        )
     _mark(layout, stage, wall_s=time.perf_counter() - start, episodes=episodes)
 
 

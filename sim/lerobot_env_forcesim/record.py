@@ -145,14 +145,26 @@ def record(
             dataset.finalize()
             env.close()
             _remove_empty_folders(root)
-    if dataset.meta.total_episodes == 0:  # a folder that does not load would block the next try
+        interrupted = interrupt.requested
+    kept = dataset.meta.total_episodes
+    if kept == 0:  # a folder that does not load would block the next try
         shutil.rmtree(root)
+    if interrupted:
+        raise RecordingInterrupted(
+            f"interrupted after {kept} of {episodes} episodes; "
+            + (f"{root} holds those {kept}" if kept else f"no episode was recorded; nothing was written to {root}")
+        )
+    if kept == 0:
         raise NoEpisodeRecorded(f"no episode was recorded in {attempts} attempts; nothing was written to {root}")
     return dataset, attempts
 
 
 class NoEpisodeRecorded(RuntimeError):
     pass
+
+
+class RecordingInterrupted(RuntimeError):
+    """Ctrl-C ended the recording early: the finished episodes are kept, but it is not the one asked for."""
 
 
 def _remove_empty_folders(root: Path) -> None:
@@ -182,6 +194,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.task, args.episodes, args.root, seed=args.seed, variant=args.variant,
             image_size=args.image_size, keep_failed=args.keep_failed, repo_id=args.repo_id,
         )  # fmt: skip
+    except RecordingInterrupted as error:
+        print(f"forcesim-record: error: {error}", file=sys.stderr)
+        return 130  # as a shell reports a Ctrl-C, so that no caller takes it for a finished recording
     except (OSError, ValueError, NoEpisodeRecorded) as error:
         print(f"forcesim-record: error: {error}", file=sys.stderr)
         return 2

@@ -137,6 +137,26 @@ def test_force_traces_are_one_per_recorded_episode(tmp_path):
     assert traces.shape == (2, 3, 6) and traces[1, :, 0].tolist() == [7, 8, 8]
 
 
+def test_a_recording_of_fewer_episodes_than_the_plans_is_never_marked_finished(tmp_path):
+    """Issue: an interrupted forcesim-record once exited 0 with 1 of 3 episodes, and the run trained on it."""
+    import numpy as np
+    import pandas as pd
+    from force_adapter_bench.pipeline import _record
+
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[record]\nepisodes = 3\n')
+    layout = Layout(tmp_path / "out", tmp_path / "out" / "results")
+
+    class OneEpisode:
+        def run(self, argv, log):
+            (layout.dataset("press_pump") / "data" / "chunk-000").mkdir(parents=True)
+            frames = pd.DataFrame({"episode_index": [0, 0], "observation.force": [np.zeros(6, np.float32)] * 2})
+            frames.to_parquet(layout.dataset("press_pump") / "data" / "chunk-000" / "file-000.parquet")
+
+    with pytest.raises(StageFailed, match="record/press_pump holds 1 episodes, not the plan's 3"):
+        _record(plan, layout, OneEpisode(), "press_pump")
+    assert not layout.stage_record("record/press_pump").exists()
+
+
 class FakeRunner:
     """Stands in for lerobot-train: records the argv and leaves a checkpoint at ``reach``."""
 

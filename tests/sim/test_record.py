@@ -105,9 +105,10 @@ def interrupt_recording(task: str, episodes: int, root: Path, size: int, when: s
 def test_ctrl_c_leaves_a_valid_dataset_of_the_finished_episodes(tmp_path):
     root = tmp_path / "stopped"
     code, err = interrupt_recording("press_pump", 30, root, 64, when=" 2/30 ")  # two episodes done
-    assert code == 0, err
     dataset = LeRobotDataset("local/stopped", root=root)
-    assert 2 <= dataset.meta.total_episodes < 30
+    kept = dataset.meta.total_episodes
+    assert code == 130 and f"interrupted after {kept} of 30 episodes; {root} holds those {kept}" in err, err
+    assert 2 <= kept < 30
     assert len(dataset) == dataset.meta.total_frames
     assert dataset[len(dataset) - 1]["episode_index"].item() == dataset.meta.total_episodes - 1
 
@@ -123,4 +124,5 @@ def test_a_non_finite_force_frame_is_never_recorded(tmp_path, monkeypatch):
 
 def test_ctrl_c_before_the_first_episode_leaves_nothing_behind(tmp_path):
     code, err = interrupt_recording("insert_plug", 3, tmp_path / "early", 32, when=" 0/3 ")  # the first one runs
-    assert code == 2 and "no episode was recorded" in err and not (tmp_path / "early").exists()
+    assert code == 130 and "interrupted after 0 of 3 episodes; no episode was recorded" in err
+    assert not (tmp_path / "early").exists()
