@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot_policy_pi0_force import PI0ForceConfig
@@ -35,3 +36,34 @@ def save_sim_policy(folder: Path) -> Path:
     for pipeline in make_pi0_force_pre_post_processors(config, stats):
         pipeline.save_pretrained(folder)
     return folder
+
+
+def record_forces(monkeypatch) -> tuple[list, list]:
+    """The forces ``PI0ForcePolicy.predict_action_chunk`` is given (after its processors) and the wrenches a
+    `WithFTSensor` robot's sensor read, appended as a rollout runs."""
+    from lerobot_robot_ft import AXES, WithFTSensor
+
+    given, observed = [], []
+    predict, observe = PI0ForcePolicy.predict_action_chunk, WithFTSensor.get_observation
+
+    def recording_predict(self, batch, **kwargs):
+        given.append(batch["observation.force"].clone())
+        return predict(self, batch, **kwargs)
+
+    def recording_observe(self):
+        observation = observe(self)
+        observed.append(np.array([observation[f"force.{axis}.pos"] for axis in AXES]))
+        return observation
+
+    monkeypatch.setattr(PI0ForcePolicy, "predict_action_chunk", recording_predict)
+    monkeypatch.setattr(WithFTSensor, "get_observation", recording_observe)
+    return given, observed
+
+
+def assert_each_force_given_was_sensed(given: list, observed: list) -> None:
+    """Every force the policy got is one the sensor read: through the state (and the wire) and back."""
+    assert given and observed
+    sensed = np.stack(observed)
+    for force in given:
+        assert force.shape == (1, 6)
+        assert np.abs(sensed - force.numpy()).max(axis=1).min() < 1e-5

@@ -6,7 +6,6 @@ import signal
 import sys
 import threading
 
-import numpy as np
 import pytest
 from cli import free_port
 from lerobot.inference import FeatureSpec
@@ -15,8 +14,8 @@ from lerobot.scripts import lerobot_rollout
 from lerobot.transport import ZenohConfig, ZenohTransport
 from lerobot_env_forcesim.robot import ACTION_NAMES, STATE_NAMES
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from lerobot_robot_ft import AXES, WithFTSensor
-from sim_policy import save_sim_policy
+from lerobot_robot_ft import AXES
+from sim_policy import assert_each_force_given_was_sensed, record_forces, save_sim_policy
 
 from force_adapter import ConfigError
 from force_adapter_lerobot.policy_server import ForcePolicyServerConfig, is_loopback
@@ -83,20 +82,7 @@ def test_the_serving_contract_takes_the_force_apart_or_folded_into_the_state(che
 def test_lerobot_rollout_is_served_chunks_over_the_loopback_with_the_force_the_sensor_read(
     checkpoint, tmp_path, monkeypatch
 ):
-    given, observed = [], []
-    predict, observe = PI0ForcePolicy.predict_action_chunk, WithFTSensor.get_observation
-
-    def recording_predict(self, batch, **kwargs):  # what the served policy is given, after its processors
-        given.append(batch["observation.force"].clone())
-        return predict(self, batch, **kwargs)
-
-    def recording_observe(self):  # what the robot's sensor read
-        observation = observe(self)
-        observed.append(np.array([observation[f"force.{axis}.pos"] for axis in AXES]))
-        return observation
-
-    monkeypatch.setattr(PI0ForcePolicy, "predict_action_chunk", recording_predict)
-    monkeypatch.setattr(WithFTSensor, "get_observation", recording_observe)
+    given, observed = record_forces(monkeypatch)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     config = server_config(checkpoint, endpoint)
     runner, identity = load_deployment(config)
@@ -123,8 +109,4 @@ def test_lerobot_rollout_is_served_chunks_over_the_loopback_with_the_force_the_s
         server.stop()
         serving.join(timeout=30)
     assert not serving.is_alive()
-    assert given and observed  # chunks were served from the robot's observations
-    sensed = np.stack(observed)
-    for force in given:  # the served policy's force is one the sensor read: through the state, the wire and back
-        assert force.shape == (1, 6)
-        assert np.abs(sensed - force.numpy()).max(axis=1).min() < 1e-5
+    assert_each_force_given_was_sensed(given, observed)  # through the state, the wire and back

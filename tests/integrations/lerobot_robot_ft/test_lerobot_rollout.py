@@ -6,12 +6,9 @@ import json
 import signal
 import sys
 
-import numpy as np
 import pytest
 from lerobot.scripts import lerobot_rollout
-from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
-from lerobot_robot_ft import AXES, WithFTSensor
-from sim_policy import save_sim_policy
+from sim_policy import assert_each_force_given_was_sensed, record_forces, save_sim_policy
 
 EPISODE_S, DURATION_S, FPS = 1.0, 6.0, 20
 
@@ -45,20 +42,7 @@ def rollout_argv(checkpoint, tmp_path, *inference: str) -> list[str]:
 def test_lerobot_rollout_drives_the_simulator_with_the_force_the_sensor_read(
     checkpoint, tmp_path, monkeypatch, inference
 ):
-    given, observed = [], []
-    predict, observe = PI0ForcePolicy.predict_action_chunk, WithFTSensor.get_observation
-
-    def recording_predict(self, batch, **kwargs):  # what the policy is given, after its processors
-        given.append(batch["observation.force"].clone())
-        return predict(self, batch, **kwargs)
-
-    def recording_observe(self):  # what the robot's sensor read
-        observation = observe(self)
-        observed.append(np.array([observation[f"force.{axis}.pos"] for axis in AXES]))
-        return observation
-
-    monkeypatch.setattr(PI0ForcePolicy, "predict_action_chunk", recording_predict)
-    monkeypatch.setattr(WithFTSensor, "get_observation", recording_observe)
+    given, observed = record_forces(monkeypatch)
     monkeypatch.setattr(sys, "argv", rollout_argv(checkpoint, tmp_path, *inference))
     handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}  # LeRobot sets its own
     try:
@@ -72,8 +56,4 @@ def test_lerobot_rollout_drives_the_simulator_with_the_force_the_sensor_read(
     assert [e["seed"] for e in episodes] == list(range(len(episodes)))
     assert all(isinstance(e["is_success"], bool) and e["task"] == "press_pump" for e in episodes)
     assert episodes[0]["steps"] == EPISODE_S * FPS  # its time on the control-step clock, all of it moved by the policy
-    assert given and observed
-    sensed = np.stack(observed)
-    for force in given:  # the policy's force is one the sensor read: it went through the state and back
-        assert force.shape == (1, 6)
-        assert np.abs(sensed - force.numpy()).max(axis=1).min() < 1e-5
+    assert_each_force_given_was_sensed(given, observed)
