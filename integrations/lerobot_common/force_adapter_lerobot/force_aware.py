@@ -27,6 +27,7 @@ import torch
 from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from lerobot.distributed import is_main_process
+from lerobot.policies.chunk import ChunkPolicySpec
 from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.factory import get_policy_class
 from lerobot.utils.constants import OBS_LANGUAGE_TOKENS, OBS_STATE
@@ -299,7 +300,7 @@ class ForceAwarePolicy:
             features = (*(f for f in features if f.name != OBS_STATE), own, force)
         super().validate_chunk_input_features(features)
 
-    def chunk_inference_spec(self):
+    def chunk_inference_spec(self) -> ChunkPolicySpec:
         """The base's serving spec; refused with a force history, which the server could fill only once a
         chunk (it calls `predict_action_chunk`), not once a control step."""
         if self.force_adapter_config.force_history > 1:
