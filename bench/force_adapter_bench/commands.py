@@ -116,10 +116,9 @@ def train_argv(plan: Plan, layout: Layout, task: str, fusion: str, device: str) 
     ]  # fmt: skip
 
 
-def resume_argv(layout: Layout, task: str, fusion: str) -> list[str]:
-    """``lerobot-train --resume=true`` from the run's last checkpoint."""
-    config = layout.checkpoint(task, fusion) / "train_config.json"
-    return [str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true"]
+def resume_argv(checkpoint: Path) -> list[str]:
+    """``lerobot-train --resume=true`` from ``checkpoint`` (a run's ``checkpoints/<step>/pretrained_model``)."""
+    return [str(BIN / "lerobot-train"), f"--config_path={checkpoint / 'train_config.json'}", "--resume=true"]
 
 
 def eval_argv(plan: Plan, layout: Layout, task: str, fusion: str, condition: str, device: str) -> list[str]:

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from safetensors import SafetensorError, safe_open
 
 from . import commands
 from .cells import summarize_eval
@@ -164,14 +165,15 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     stage = f"train/{task}/{fusion}"
     folder, checkpoint = layout.train_dir(task, fusion), layout.checkpoint(task, fusion)
     partial = layout.stage_record(stage).with_suffix(".partial.json")
+    intact = intact_checkpoint(folder)
     # earlier segments count only through a checkpoint they left: one that never checkpointed left nothing
-    spent = _time_spent(partial, layout.log(stage)) if checkpoint.is_dir() else 0.0
-    if trained_steps(checkpoint) == plan.train.steps:  # finished, but cut off before its marker was written
+    spent = _time_spent(partial, layout.log(stage)) if intact is not None else 0.0
+    if intact is not None and trained_steps(intact) == plan.train.steps:  # finished, cut off before its marker
         argv = None
-    elif checkpoint.is_dir():
-        argv = commands.resume_argv(layout, task, fusion)
+    elif intact is not None:
+        argv = commands.resume_argv(intact)  # a later checkpoint cut off mid-save is written again
     else:
-        if folder.exists():  # started but never checkpointed: lerobot-train refuses an existing folder
+        if folder.exists():  # started but never checkpointed whole: lerobot-train refuses an existing folder
             remove_stage_folder(folder, layout)
         argv = commands.train_argv(plan, layout, task, fusion, device)
     start = time.perf_counter()
@@ -201,6 +203,26 @@ def _time_spent(partial: Path, log: Path) -> float:
     return record["wall_s"] + max(0.0, log.stat().st_mtime - record["running_since"])
 
 
+def intact_checkpoint(folder: Path) -> Path | None:
+    """The newest ``checkpoints/<step>/pretrained_model`` of a training folder whose weights, configs and step
+    all read (a session that ended mid-save leaves a damaged last one); None if there is none."""
+    for step in sorted((folder / "checkpoints").glob("[0-9]*"), reverse=True):
+        model = step / "pretrained_model"
+        try:
+            with safe_open(model / "model.safetensors", "pt"):
+                pass
+            for path in (
+                model / "config.json",
+                model / "train_config.json",
+                step / "training_state" / "training_step.json",
+            ):
+                json.loads(path.read_text())
+        except (OSError, ValueError, SafetensorError):  # JSONDecodeError is a ValueError
+            continue
+        return model
+    return None
+
+
 def trained_steps(checkpoint: Path) -> int | None:
     """The step of a lerobot-train checkpoint (``.../checkpoints/<step>/pretrained_model``), None if absent."""
     state = checkpoint.parent / "training_state" / "training_step.json"
@@ -217,8 +239,6 @@ def file_sha256(path: Path) -> str:
 
 
 def _parameters(checkpoint: Path) -> int:
-    from safetensors import safe_open
-
     with safe_open(checkpoint / "model.safetensors", "pt") as weights:
         return sum(
             int(np.prod(weights.get_slice(k).get_shape())) for k in weights.keys() if not k.startswith("training_rng.")

@@ -48,8 +48,8 @@ def test_a_variant_trains_with_its_options_on_its_windowed_dataset():
     assert plan.conditions("press_pump", "history")[:3] == ["nominal", "force_zero", "force_replay"]
 
 
-def test_resume_points_at_the_last_checkpoint():
-    assert flags(resume_argv(LAYOUT, "press_pump", "none")) == {
+def test_resume_points_at_the_checkpoint_it_is_given():
+    assert flags(resume_argv(LAYOUT.checkpoint("press_pump", "none"))) == {
         "config_path": "/o/train/press_pump/none/checkpoints/last/pretrained_model/train_config.json",
         "resume": "true",
     }

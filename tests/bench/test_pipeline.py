@@ -7,10 +7,12 @@ import threading
 import time
 
 import pytest
+import torch
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.pipeline import build_stages, claim_folder, remove_stage_folder, write_force_traces
 from force_adapter_bench.plan import parse_plan
 from force_adapter_bench.scheduler import ProcessRunner, Stage, StageFailed, run_stages
+from safetensors.torch import save_file
 
 PLAN = parse_plan('name = "t"\ntasks = ["press_pump", "wipe_board"]\nfusions = ["none", "fvlmoe"]\n')
 
@@ -170,11 +172,15 @@ class FakeRunner:
 
 
 def checkpoint(layout, step):
+    """What lerobot-train leaves at ``step``: its step, weights (one tensor holding the step) and configs."""
     folder = layout.train_dir("press_pump", "none") / "checkpoints"
     (folder / f"{step:06d}" / "training_state").mkdir(parents=True, exist_ok=True)
     (folder / f"{step:06d}" / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
-    (folder / f"{step:06d}" / "pretrained_model").mkdir(exist_ok=True)
-    (folder / f"{step:06d}" / "pretrained_model" / "model.safetensors").write_bytes(b"weights at %d" % step)
+    model = folder / f"{step:06d}" / "pretrained_model"
+    model.mkdir(exist_ok=True)
+    save_file({"step": torch.tensor([float(step)])}, model / "model.safetensors")
+    for name in ("config.json", "train_config.json"):
+        (model / name).write_text("{}")
     if (folder / "last").is_symlink():
         (folder / "last").unlink()
     (folder / "last").symlink_to(f"{step:06d}")
@@ -200,11 +206,12 @@ def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_fin
 
     runner = FakeRunner(layout, reach=4)
     pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
-    assert runner.argvs[0][1:] == [f"--config_path={layout.checkpoint('press_pump', 'none')}/train_config.json",
-                                   "--resume=true"]  # fmt: skip
+    resumed = layout.train_dir("press_pump", "none") / "checkpoints" / "000002" / "pretrained_model"
+    assert runner.argvs[0][1:] == [f"--config_path={resumed}/train_config.json", "--resume=true"]  # the last one
     done = json.loads(marker.read_text())
     assert done["steps"] == 4 and done["parameters"] == 7 and done["wall_s"] >= 0
-    assert done["checkpoint_sha256"] == hashlib.sha256(b"weights at 4").hexdigest()
+    weights = layout.checkpoint("press_pump", "none") / "model.safetensors"
+    assert done["checkpoint_sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
 
     marker.unlink()  # finished but cut off before the marker: nothing is run again
     runner = FakeRunner(layout, reach=None)
@@ -247,3 +254,26 @@ def test_no_stage_deletes_a_folder_that_is_not_its_own(tmp_path, name):
     assert other.is_dir() and (tmp_path / "x").is_dir()
     remove_stage_folder(other, layout)
     assert not other.exists() and layout.output.is_dir()
+
+
+@pytest.mark.parametrize("damaged", ["model.safetensors", "train_config.json", "training_step.json"])
+def test_a_training_resumes_from_its_newest_intact_checkpoint(tmp_path, monkeypatch, damaged):
+    """A session that ended while lerobot-train saved leaves a cut-off last checkpoint, which blocked every resume."""
+    from force_adapter_bench import pipeline
+
+    monkeypatch.setattr(pipeline, "_parameters", lambda checkpoint: 7)
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 6\n')
+    layout = Layout(tmp_path / "o", tmp_path / "r")
+    for step in (2, 4):
+        checkpoint(layout, step)
+    last = layout.train_dir("press_pump", "none") / "checkpoints" / "000004"
+    path = {"training_step.json": last / "training_state" / damaged}.get(damaged, last / "pretrained_model" / damaged)
+    path.write_bytes(b"")
+    runner = FakeRunner(layout, reach=6)
+    pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+    assert runner.argvs[0][1] == f"--config_path={last.parent / '000002' / 'pretrained_model' / 'train_config.json'}"
+    assert json.loads(layout.stage_record("train/press_pump/none").read_text())["steps"] == 6
+    assert (
+        pipeline.intact_checkpoint(layout.train_dir("press_pump", "none"))
+        == last.parent / "000006" / "pretrained_model"
+    )

@@ -32,14 +32,13 @@ from lerobot.policies.common.flow_matching import euler_integrate
 from lerobot.policies.factory import get_policy_class
 from lerobot.utils.constants import OBS_LANGUAGE_TOKENS, OBS_STATE
 from lerobot.utils.feature_spec import FeatureSpec
-from safetensors.torch import load_file
 from torch import Tensor
 
 from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
 from force_adapter.force_history import ForceHistory
 from force_adapter.force_input import get_force
 
-from .weights import FORCE_CONFIG_FILE, checkpoint_file, hub_kwargs, load_strict
+from .weights import FORCE_CONFIG_FILE, checkpoint_file, load_config, load_strict, read_json, read_weights
 
 ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
 Masked = tuple[Tensor, Tensor, Tensor]  # a sequence [b, s, w] with its pad and attention masks [b, s]
@@ -337,11 +336,11 @@ class ForceAwarePolicy:
         """
         source = str(pretrained_name_or_path)
         weights_file = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
-        config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
-        adapter_config = ForceAdapterConfig.from_json(checkpoint_file(source, FORCE_CONFIG_FILE, **kwargs).read_text())
+        config = config or load_config(source, **kwargs)
+        adapter_config = ForceAdapterConfig.from_dict(read_json(checkpoint_file(source, FORCE_CONFIG_FILE, **kwargs)))
         base = getattr(cls, "force_base_class", None) or get_policy_class(config.type)
         if issubclass(base, ForceAwarePolicy):  # a registered type, which attaches the adapter itself
             return base.from_pretrained(source, config=config, **kwargs)
         policy = wrap_policy(base(config), adapter_config)
-        load_strict(policy, load_file(str(weights_file)), source)
+        load_strict(policy, read_weights(weights_file), source)
         return policy.to(config.device).eval()

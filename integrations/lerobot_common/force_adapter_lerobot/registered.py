@@ -9,7 +9,6 @@ resumed run continues exactly. A host's type is
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import ClassVar
@@ -17,7 +16,6 @@ from typing import ClassVar
 from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
-from safetensors.torch import load_file
 from torch import Tensor
 
 from force_adapter.lora import with_adapter_trained, with_required
@@ -26,7 +24,7 @@ from force_adapter.wrap import attach_adapter
 from .force_aware import ADAPTER_ATTR
 from .host import LeRobotHost
 from .training_rng import RNG_ATTR, TrainingRNG
-from .weights import checkpoint_file, hub_kwargs, load_strict
+from .weights import checkpoint_file, load_config, load_strict, read_json, read_weights
 
 logger = logging.getLogger(__name__)
 
@@ -55,7 +53,7 @@ class RegisteredForcePolicy:
 
     def base_state_dict(self, path: Path) -> dict[str, Tensor]:
         """A checkpoint's weights with keys in the type's layout (a host maps its base policy's old names)."""
-        return load_file(str(path))
+        return read_weights(path)
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path: str | Path, *, config: PreTrainedConfig | None = None, **kwargs):
@@ -70,7 +68,7 @@ class RegisteredForcePolicy:
         """
         source = str(pretrained_name_or_path)
         weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
-        config = config or PreTrainedConfig.from_pretrained(source, **hub_kwargs(kwargs))
+        config = config or load_config(source, **kwargs)
         if not isinstance(config, cls.config_class):
             raise TypeError(
                 f"{source} holds a {config.type!r} config; start {cls.name} from a {cls.base_type} checkpoint with "
@@ -129,4 +127,4 @@ class RegisteredForcePolicy:
 
 def _checkpoint_type(source: str, kwargs: dict) -> str:
     """The policy type a checkpoint's ``config.json`` names."""
-    return json.loads(checkpoint_file(source, "config.json", **kwargs).read_text())["type"]
+    return read_json(checkpoint_file(source, "config.json", **kwargs))["type"]

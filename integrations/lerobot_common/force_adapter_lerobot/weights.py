@@ -8,9 +8,14 @@ the base policy's (it has none of them): then the adapter keeps its fresh initia
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from huggingface_hub import hf_hub_download
+from huggingface_hub.constants import CONFIG_NAME
+from lerobot.configs import PreTrainedConfig
+from safetensors import SafetensorError
+from safetensors.torch import load_file
 from torch import Tensor, nn
 
 FORCE_CONFIG_FILE = "force_adapter.json"  # what a force-aware checkpoint holds besides its base policy's files
@@ -38,6 +43,34 @@ def checkpoint_file(source: str | Path, filename: str, **kwargs) -> Path:
     if _looks_local(str(source)):
         raise FileNotFoundError(f"checkpoint folder {source} does not exist")
     return Path(hf_hub_download(str(source), filename, **hub_kwargs(kwargs)))
+
+
+# What to do about a checkpoint file that does not read.
+CUT_OFF = "the save that wrote it was cut off or the file was damaged: use an earlier checkpoint, or save it again"
+
+
+def read_weights(path: Path) -> dict[str, Tensor]:
+    """The tensors of a safetensors file; one that is not whole (a save cut off, a zero-byte file) is refused
+    naming it, rather than with the library's bare "header too small"."""
+    try:
+        return load_file(str(path))
+    except (SafetensorError, OSError) as error:
+        raise ValueError(f"{path} is not a whole safetensors file ({error}); {CUT_OFF}") from error
+
+
+def read_json(path: Path) -> dict:
+    """A checkpoint's JSON file (``config.json``, ``force_adapter.json``), refused naming it if it does not parse."""
+    try:
+        return json.loads(Path(path).read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path} is not valid JSON ({error}); {CUT_OFF}") from error
+
+
+def load_config(source: str | Path, **kwargs) -> PreTrainedConfig:
+    """A checkpoint's LeRobot config, its ``config.json`` checked first (LeRobot's own error would be a bare
+    ``JSONDecodeError``)."""
+    read_json(checkpoint_file(source, CONFIG_NAME, **kwargs))
+    return PreTrainedConfig.from_pretrained(str(source), **hub_kwargs(kwargs))
 
 
 def refuse_force_aware(source: str | Path, loader: str, force_loader: str) -> None:

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from safetensors.torch import load_file
 from torch import Tensor
 
 from force_adapter_lerobot.registered import RegisteredForcePolicy
+from force_adapter_lerobot.weights import read_weights
 
 from .configuration_pi0_force import PI0ForceConfig
 from .force_aware import ForceAwarePI0Policy
@@ -37,7 +37,7 @@ class PI0ForcePolicy(RegisteredForcePolicy, ForceAwarePI0Policy, SizedPI0Policy)
     def base_state_dict(self, path: Path) -> dict[str, Tensor]:
         """A pi0 ``model.safetensors`` with keys in LeRobot's layout: an openpi-converted file (no
         ``model.`` prefix, ``time_mlp_*`` names) is mapped onto it, a LeRobot file is kept as it is."""
-        state = load_file(str(path))
+        state = read_weights(path)
         if any(key.startswith("model.") for key in state):
             return state
         state = {f"model.{key}": value for key, value in state.items()}

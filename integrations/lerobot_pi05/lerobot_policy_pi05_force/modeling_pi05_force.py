@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from safetensors.torch import load_file
 from torch import Tensor
 
 from force_adapter_lerobot.registered import RegisteredForcePolicy
+from force_adapter_lerobot.weights import read_weights
 
 from .configuration_pi05_force import PI05ForceConfig
 from .force_aware import ForceAwarePI05Policy
@@ -33,7 +33,7 @@ class PI05ForcePolicy(RegisteredForcePolicy, ForceAwarePI05Policy, SizedPI05Poli
     def base_state_dict(self, path: Path) -> dict[str, Tensor]:
         """pi05's weights as `PI05Policy.from_pretrained` maps them (its key fix-ups, then the
         ``model.`` prefix for a file without it: openpi's), without its fallback to random weights."""
-        fixed = self._fix_pytorch_state_dict_keys(load_file(str(path)), self.config)
+        fixed = self._fix_pytorch_state_dict_keys(read_weights(path), self.config)
         if any(key.startswith("model.") for key in fixed):  # LeRobot's layout (ours: training_rng.* too)
             return fixed
         return {f"model.{key}": value for key, value in fixed.items()}

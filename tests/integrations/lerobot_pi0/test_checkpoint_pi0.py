@@ -1,6 +1,7 @@
 """save_pretrained / from_pretrained of wrapped pi0 policies."""
 
 import json
+import re
 import os
 import subprocess
 import sys
@@ -151,3 +152,21 @@ def test_the_pi0_force_config_of_lerobots_own_pi0_builds_the_same_model():
     assert config.n_action_steps == 10 and config.force_adapter == ForceAdapterConfig()
     shapes = {k: tuple(v.shape) for k, v in pi0.model.state_dict().items()}
     assert {k: tuple(v.shape) for k, v in rebuilt.state_dict().items()} == shapes
+
+
+@pytest.mark.parametrize(
+    ("name", "damage", "message"),
+    [("model.safetensors", "empty", "is not a whole safetensors file"),
+     ("model.safetensors", "truncated", "is not a whole safetensors file"),
+     ("config.json", "empty", "is not valid JSON"), ("force_adapter.json", "empty", "is not valid JSON")],
+)  # fmt: skip
+def test_a_damaged_checkpoint_file_is_refused_naming_it_and_what_to_do(make_policy, tmp_path, name, damage, message):
+    """A save cut off mid-file: before, "header too small" or a bare JSONDecodeError named no file."""
+    save_wrapped(make_policy(), tmp_path / "ckpt")
+    path = tmp_path / "ckpt" / name
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2] if damage == "truncated" else b"")
+    with pytest.raises(ValueError, match=rf"{re.escape(str(path))} {message} .*use an earlier checkpoint"):
+        ForceAwarePI0Policy.from_pretrained(tmp_path / "ckpt")
+    if name != "force_adapter.json":  # pi0_force's own loader reads the adapter from config.json
+        with pytest.raises(ValueError, match=rf"{re.escape(str(path))} {message}"):
+            PI0ForcePolicy.from_pretrained(tmp_path / "ckpt")
