@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import logging
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -27,6 +28,8 @@ from lerobot.processor.factory import DefaultPolicyProcessorSteps
 from lerobot.utils.constants import OBS_STATE
 
 from force_adapter import ConfigError
+
+from .weights import looks_local
 
 logger = logging.getLogger(__name__)
 REQUIRED_STATS = {
@@ -200,6 +203,8 @@ def force_window_stats(config: Any, dataset_stats: dict[str, dict[str, Any]] | N
 def prompt_tokenizer(config: Any, padding: str = "max_length") -> TokenizerProcessorStep:
     """The prompt's tokenizer step, with the config's ``tokenizer`` (a hub id or a local folder); refused
     if it has more tokens than the model embeds (``vocab_size``): their ids would index past the embedding."""
+    if looks_local(config.tokenizer) and not Path(config.tokenizer).is_dir():  # else: "not a valid repo id"
+        raise ConfigError(f"tokenizer folder {config.tokenizer!r} does not exist (a hub id is 'namespace/name')")
     step = TokenizerProcessorStep(
         tokenizer_name=config.tokenizer, max_length=config.tokenizer_max_length, padding_side="right", padding=padding
     )

@@ -40,7 +40,7 @@ def checkpoint_file(source: str | Path, filename: str, **kwargs) -> Path:
                 )
             raise FileNotFoundError(f"{source} has no {filename}; is it a checkpoint of this policy type?")
         return path
-    if _looks_local(str(source)):
+    if looks_local(str(source)):
         raise FileNotFoundError(f"checkpoint folder {source} does not exist")
     return Path(hf_hub_download(str(source), filename, **hub_kwargs(kwargs)))
 
@@ -83,7 +83,7 @@ def refuse_force_aware(source: str | Path, loader: str, force_loader: str) -> No
         )
 
 
-def _looks_local(source: str) -> bool:
+def looks_local(source: str) -> bool:
     """A path rather than a hub repo id (``namespace/name``)."""
     return source.startswith(("/", ".", "~")) or source.count("/") != 1
 

@@ -1,8 +1,8 @@
 """save_pretrained / from_pretrained of wrapped pi0 policies."""
 
 import json
-import re
 import os
+import re
 import subprocess
 import sys
 

@@ -80,3 +80,9 @@ def test_the_bench_builds_its_tokenizer_within_the_plans_vocab_size():
 
     argv = tokenizer_argv(load_plan("paper"), Layout(Path("/o"), Path("/r")))
     assert argv[argv.index("--max-vocab") + 1] == str(load_plan("paper").train.policy["vocab_size"])
+
+
+def test_a_missing_tokenizer_folder_is_refused_naming_it(tmp_path):
+    """Before, transformers said it was not a valid repo id."""
+    with pytest.raises(ConfigError, match=f"tokenizer folder '{tmp_path / 'none'}' does not exist"):
+        make_pi0_force_pre_post_processors(force_config(tokenizer=str(tmp_path / "none")), STATS)
