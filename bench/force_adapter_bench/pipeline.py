@@ -115,9 +115,10 @@ def _mark(layout: Layout, stage: str, **details: Any) -> None:
 
 
 def remove_stage_folder(folder: Path, layout: Layout) -> None:
-    """Delete a stage's own folder, which must lie at least three levels inside the output folder
-    (``data/<task>``, ``train/<task>/<fusion>``, ``eval/<task>/<fusion>/<condition>``): a name that
-    escapes it or names a parent (``..``, ``""``) is refused before anything is deleted."""
+    """Delete a stage's own folder, which must lie at least two levels inside the output folder
+    (``data/<task>``, ``train/<task>/<fusion>``, ``eval/<task>/<fusion>/<condition>``): a path that
+    escapes it or names a parent (``..``) is refused before anything is deleted (`folder_name` refuses
+    an empty or parent name before a path is made)."""
     output, target = layout.output.resolve(), folder.resolve()
     if not target.is_relative_to(output) or len(target.relative_to(output).parts) < 2 or ".." in folder.parts:
         raise StageFailed(f"refusing to delete {folder}: it is not a stage's folder inside {layout.output}")
