@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 from force_adapter_bench.commands import Layout
+from force_adapter_bench.pipeline import claim_folder
+from force_adapter_bench.plan import load_plan
 
 BIN = Path(sys.executable).parent
 TINY = """
@@ -135,5 +137,8 @@ def test_a_results_folder_of_another_plan_is_refused(tmp_path, capsys):
     (tmp_path / "other.toml").write_text(TINY.replace('"none", ', ""))
     out = tmp_path / "out"
     assert main(["stages", str(tmp_path / "tiny.toml"), "--output", str(out)]) == 0
-    assert main(["stages", str(tmp_path / "other.toml"), "--output", str(out)]) == 2
-    assert "holds the results of a different plan" in capsys.readouterr().err
+    assert not out.exists()  # a read-only query claims nothing: another plan may still use the folder
+    claim_folder(out.resolve(), load_plan(tmp_path / "tiny.toml"))  # what a run does before its first stage
+    for command in ("stages", "run"):
+        assert main([command, str(tmp_path / "other.toml"), "--output", str(out)]) == 2
+        assert "holds the results of a different plan" in capsys.readouterr().err
