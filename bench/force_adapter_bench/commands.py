@@ -6,6 +6,7 @@ under ``output``, the small per-cell result files (the ones to commit) under ``r
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,28 +98,44 @@ def windows_argv(plan: Plan, layout: Layout, task: str, name: str) -> list[str]:
     ]  # fmt: skip
 
 
+def _run_paths(plan: Plan, layout: Layout, task: str, fusion: str) -> dict[str, Path]:
+    """The ``lerobot-train`` options that name this run's folders, as they are now."""
+    windowed = plan.force_windows(fusion) != (1, 0)
+    return {
+        "dataset.root": layout.windowed_dataset(task, fusion) if windowed else layout.dataset(task),
+        "policy.tokenizer": layout.tokenizer,
+        "output_dir": layout.train_dir(task, fusion),
+    }
+
+
 def train_argv(plan: Plan, layout: Layout, task: str, fusion: str, device: str) -> list[str]:
     """A fresh ``lerobot-train`` of one compared policy on one task's recorded dataset (with its windows)."""
     adapter = {f"force_adapter.{key}": value for key, value in plan.adapter_options(fusion).items()}
-    policy = {
-        "type": plan.policy_type, **adapter, "tokenizer": str(layout.tokenizer),
-        "device": device, "push_to_hub": "false", **plan.train.policy,
-    }  # fmt: skip
-    windowed = plan.force_windows(fusion) != (1, 0)
-    root = layout.windowed_dataset(task, fusion) if windowed else layout.dataset(task)
+    policy = {"type": plan.policy_type, **adapter, "device": device, "push_to_hub": "false", **plan.train.policy}
     return [
         str(BIN / "lerobot-train"),
         *(f"--policy.{key}={_cli_value(value)}" for key, value in policy.items()),
-        f"--dataset.repo_id=local/forcesim_{task}", f"--dataset.root={root}",
+        *(f"--{key}={path}" for key, path in _run_paths(plan, layout, task, fusion).items()),
+        f"--dataset.repo_id=local/forcesim_{task}",
         "--dataset.video_backend=pyav", f"--batch_size={plan.train.batch_size}", f"--steps={plan.train.steps}",
         f"--save_freq={plan.train.save_freq}", f"--log_freq={plan.train.log_freq}", f"--seed={plan.train.seed}",
-        "--num_workers=0", "--trackio.enable=false", f"--output_dir={layout.train_dir(task, fusion)}",
+        "--num_workers=0", "--trackio.enable=false",
     ]  # fmt: skip
 
 
-def resume_argv(checkpoint: Path) -> list[str]:
-    """``lerobot-train --resume=true`` from ``checkpoint`` (a run's ``checkpoints/<step>/pretrained_model``)."""
-    return [str(BIN / "lerobot-train"), f"--config_path={checkpoint / 'train_config.json'}", "--resume=true"]
+def resume_argv(plan: Plan, layout: Layout, task: str, fusion: str, checkpoint: Path) -> list[str]:
+    """``lerobot-train --resume=true`` from ``checkpoint`` (a run's ``checkpoints/<step>/pretrained_model``).
+
+    The checkpoint's ``train_config.json`` names the folders the run had when it started; a copied or
+    moved output folder resumes where it is now, so its folders are given again."""
+    paths = _run_paths(plan, layout, task, fusion)
+    saved = json.loads((checkpoint / "train_config.json").read_text())["policy"]
+    if "text_tokenizer_name" in saved:  # pi0's and pi05's mirror of the tokenizer (ForceConfigMixin)
+        paths["policy.text_tokenizer_name"] = paths["policy.tokenizer"]
+    return [
+        str(BIN / "lerobot-train"), f"--config_path={checkpoint / 'train_config.json'}", "--resume=true",
+        *(f"--{key}={path}" for key, path in paths.items()),
+    ]  # fmt: skip
 
 
 def eval_argv(plan: Plan, layout: Layout, task: str, fusion: str, condition: str, device: str) -> list[str]:

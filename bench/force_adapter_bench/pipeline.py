@@ -177,7 +177,7 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     if intact is not None and trained_steps(intact) == plan.train.steps:  # finished, cut off before its marker
         argv = None
     elif intact is not None:
-        argv = commands.resume_argv(intact)  # a later checkpoint cut off mid-save is written again
+        argv = commands.resume_argv(plan, layout, task, fusion, intact)  # a later checkpoint cut off mid-save is written again
     else:
         if folder.exists():  # started but never checkpointed whole: lerobot-train refuses an existing folder
             remove_stage_folder(folder, layout)

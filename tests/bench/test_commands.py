@@ -1,6 +1,9 @@
 """The command lines the benchmark runs: a user's lerobot-train / lerobot-eval / forcesim-record calls."""
 
+import json
 from pathlib import Path
+
+import pytest
 
 from force_adapter_bench.commands import Layout, eval_argv, record_argv, resume_argv, train_argv, windows_argv
 from force_adapter_bench.plan import parse_plan
@@ -48,11 +51,19 @@ def test_a_variant_trains_with_its_options_on_its_windowed_dataset():
     assert plan.conditions("press_pump", "history")[:3] == ["nominal", "force_zero", "force_replay"]
 
 
-def test_resume_points_at_the_checkpoint_it_is_given():
-    assert flags(resume_argv(LAYOUT.checkpoint("press_pump", "none"))) == {
-        "config_path": "/o/train/press_pump/none/checkpoints/last/pretrained_model/train_config.json",
-        "resume": "true",
-    }
+@pytest.mark.parametrize("saved", [{}, {"text_tokenizer_name": "/elsewhere/tokenizer"}])
+def test_resume_points_at_the_checkpoint_it_is_given_and_the_folders_as_they_are_now(tmp_path, saved):
+    """A checkpoint's train_config.json names the folders the run started in, not where a copy of it is."""
+    checkpoint = tmp_path / "pretrained_model"
+    checkpoint.mkdir()
+    (checkpoint / "train_config.json").write_text(json.dumps({"policy": {"tokenizer": "/elsewhere/tokenizer", **saved}}))
+    expected = {
+        "config_path": f"{checkpoint}/train_config.json", "resume": "true", "dataset.root": "/o/data/press_pump",
+        "policy.tokenizer": "/o/tokenizer", "output_dir": "/o/train/press_pump/none",
+    }  # fmt: skip
+    if saved:  # pi0's and pi05's mirror of the tokenizer moves with it, or their config refuses the pair
+        expected["policy.text_tokenizer_name"] = "/o/tokenizer"
+    assert flags(resume_argv(PLAN, LAYOUT, "press_pump", "none", checkpoint)) == expected
 
 
 def test_each_condition_changes_only_its_env_flag():

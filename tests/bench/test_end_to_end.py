@@ -142,3 +142,28 @@ def test_a_results_folder_of_another_plan_is_refused(tmp_path, capsys):
     for command in ("stages", "run"):
         assert main([command, str(tmp_path / "other.toml"), "--output", str(out)]) == 2
         assert "holds the results of a different plan" in capsys.readouterr().err
+
+
+def test_a_training_resumes_where_its_folder_is_now(tiny_run):
+    """A copied run's checkpoints name the original's paths; resuming wrote there and then failed."""
+    tmp_path, _ = tiny_run
+    moved, away = tmp_path / "moved", tmp_path / "away"
+    shutil.copytree(tmp_path / "out", moved, symlinks=True)
+    (tmp_path / "out").rename(away)  # the original is gone: nothing may be written where it was
+    try:
+        train = moved / "train" / "press_pump" / "fvlmoe" / "checkpoints"
+        shutil.rmtree(train / "000004")
+        (train / "last").unlink()
+        (train / "last").symlink_to("000002")
+        (moved / "stages" / "train__press_pump__fvlmoe.json").unlink()
+        (moved / "results" / "cells" / "press_pump__fvlmoe__force_zero.json").unlink()  # which needs the training
+        (moved / "results" / "cells" / "press_pump__none__nominal.json").unlink()  # a copied finished training's
+        bench("run", "tiny.toml", "--output", "moved", cwd=tmp_path)
+        assert not (tmp_path / "out").exists()
+        config = json.loads((train / "000004" / "pretrained_model" / "train_config.json").read_text())
+        assert config["output_dir"] == str(moved / "train" / "press_pump" / "fvlmoe")
+        assert config["dataset"]["root"] == str(moved / "data" / "press_pump")
+        assert config["policy"]["tokenizer"] == str(moved / "tokenizer")
+        assert json.loads((moved / "results" / "cells" / "press_pump__none__nominal.json").read_text())["episodes"] == 2
+    finally:
+        away.rename(tmp_path / "out")

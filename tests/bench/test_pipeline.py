@@ -179,8 +179,8 @@ def checkpoint(layout, step):
     model = folder / f"{step:06d}" / "pretrained_model"
     model.mkdir(exist_ok=True)
     save_file({"step": torch.tensor([float(step)])}, model / "model.safetensors")
-    for name in ("config.json", "train_config.json"):
-        (model / name).write_text("{}")
+    (model / "config.json").write_text("{}")
+    (model / "train_config.json").write_text(json.dumps({"policy": {}}))
     if (folder / "last").is_symlink():
         (folder / "last").unlink()
     (folder / "last").symlink_to(f"{step:06d}")
@@ -207,7 +207,7 @@ def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_fin
     runner = FakeRunner(layout, reach=4)
     pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
     resumed = layout.train_dir("press_pump", "none") / "checkpoints" / "000002" / "pretrained_model"
-    assert runner.argvs[0][1:] == [f"--config_path={resumed}/train_config.json", "--resume=true"]  # the last one
+    assert runner.argvs[0][1:3] == [f"--config_path={resumed}/train_config.json", "--resume=true"]  # the last one
     done = json.loads(marker.read_text())
     assert done["steps"] == 4 and done["parameters"] == 7 and done["wall_s"] >= 0
     weights = layout.checkpoint("press_pump", "none") / "model.safetensors"
