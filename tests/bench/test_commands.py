@@ -4,7 +4,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from force_adapter_bench.commands import Layout, eval_argv, record_argv, resume_argv, train_argv, windows_argv
 from force_adapter_bench.plan import parse_plan
 
@@ -56,7 +55,9 @@ def test_resume_points_at_the_checkpoint_it_is_given_and_the_folders_as_they_are
     """A checkpoint's train_config.json names the folders the run started in, not where a copy of it is."""
     checkpoint = tmp_path / "pretrained_model"
     checkpoint.mkdir()
-    (checkpoint / "train_config.json").write_text(json.dumps({"policy": {"tokenizer": "/elsewhere/tokenizer", **saved}}))
+    (checkpoint / "train_config.json").write_text(
+        json.dumps({"policy": {"tokenizer": "/elsewhere/tokenizer", **saved}})
+    )
     expected = {
         "config_path": f"{checkpoint}/train_config.json", "resume": "true", "dataset.root": "/o/data/press_pump",
         "policy.tokenizer": "/o/tokenizer", "output_dir": "/o/train/press_pump/none",
