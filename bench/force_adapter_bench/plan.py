@@ -14,6 +14,7 @@ Every key is checked: an unknown key, task, variant or fusion is an error naming
 from __future__ import annotations
 
 import hashlib
+import importlib
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
@@ -174,6 +175,7 @@ def parse_plan(text: str) -> Plan:
         **parts,
     )
     _validate(plan)
+    _check_policy_configs(plan)
     return plan
 
 
@@ -221,6 +223,31 @@ def _published(data: Any) -> Published:
             if not 0 <= _typed(f"published.success.{task}.{policy}", value, float) <= 1:
                 raise ValueError(f"plan: published.success.{task}.{policy} must be a rate in [0, 1], got {value!r}")
     return Published(source=_typed("published.source", data["source"], str), success=success)
+
+
+def _check_policy_configs(plan: Plan) -> None:
+    """Build each compared policy's config from the plan, through the config class and decoder that
+    ``lerobot-train`` uses, so that an unknown policy type or field, or a value the policy refuses, is an
+    error before any stage runs, not after hours of recording and training."""
+    import draccus
+    from lerobot.configs.policies import PreTrainedConfig
+
+    try:  # registers the type, as LeRobot's plugin discovery does
+        importlib.import_module(f"lerobot_policy_{plan.policy_type}")
+        config_class = PreTrainedConfig.get_choice_class(plan.policy_type)
+    except (ImportError, KeyError):
+        raise ValueError(
+            f"plan: unknown policy_type {plan.policy_type!r}: no installed package lerobot_policy_{plan.policy_type} "
+            "registers it (the force-aware types: pi0_force, pi05_force, smolvla_force)"
+        ) from None
+    for name in plan.fusions:
+        fields_ = {**plan.train.policy, "force_adapter": plan.adapter_options(name), "device": "cpu"}
+        try:
+            draccus.decode(config_class, fields_)
+        except (draccus.utils.DecodingError, ConfigError, ValueError) as error:
+            raise ValueError(
+                f"plan: [train.policy] for {name!r} does not make a {plan.policy_type} config: {error}"
+            ) from None
 
 
 def _check_keys(where: str, data: dict, known: set[str]) -> None:
@@ -277,6 +304,10 @@ def _validate(plan: Plan) -> None:
     for key in ("type", "device", "tokenizer", "force_adapter.fusion", "push_to_hub"):
         if key in plan.train.policy:
             raise ValueError(f"plan: [train.policy] must not set {key!r}; the benchmark sets it")
+    for name in ("record.seed", "train.seed", "eval.seed"):
+        section, key = name.split(".")
+        if getattr(getattr(plan, section), key) < 0:
+            raise ValueError(f"plan: {name} must be >= 0, got {getattr(getattr(plan, section), key)}")
     sensor_fields = {f.name for f in fields(SensorModel)}
     for name, value in plan.eval.noisy_sensor.items():
         if name not in sensor_fields:
@@ -284,6 +315,10 @@ def _validate(plan: Plan) -> None:
                 f"plan: eval.noisy_sensor has unknown key {name!r}; SensorModel fields: {sorted(sensor_fields)}"
             )
         _typed(f"eval.noisy_sensor.{name}", value, float)
+    try:  # the sensor lerobot-eval's --env.sensor.* options build, checked now rather than after the trainings
+        SensorModel(**plan.eval.noisy_sensor)
+    except ValueError as error:
+        raise ValueError(f"plan: eval.noisy_sensor: {error}") from None
     recorded = range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes)
     evaluated = range(plan.eval.seed, plan.eval.seed + plan.eval.episodes)
     if recorded.start < evaluated.stop and evaluated.start < recorded.stop:

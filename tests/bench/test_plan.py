@@ -82,6 +82,19 @@ def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_general
         (MINIMAL + "[train.policy]\ndevice = 'cuda'\n", "must not set 'device'"),
         ('name = "t"\ntasks = ["press_pump"]\n', "missing key 'fusions'"),
         (MINIMAL + "[eval]\nnoisy_sensor = {force_nois = 1.0}\n", "eval.noisy_sensor has unknown key 'force_nois'"),
+        # values every stage checks only when it runs: refused before the first stage (issue 27, item 8)
+        (MINIMAL + "[eval]\nnoisy_sensor = {force_noise = -0.5}\n", "SensorModel.force_noise must be >= 0, got -0.5"),
+        (MINIMAL + "[record]\nseed = -1\n", "record.seed must be >= 0, got -1"),
+        (MINIMAL + "[train]\nseed = -3\n", "train.seed must be >= 0, got -3"),
+        (MINIMAL + "[eval]\nseed = -1000\n", "eval.seed must be >= 0, got -1000"),
+        (MINIMAL + 'policy_type = "pi9_force"\n', "unknown policy_type 'pi9_force': no installed package"),
+        (MINIMAL + "[train.policy]\nvlm_widht = 64\n", "for 'none' does not .* `vlm_widht` are not valid for PI0Force"),
+        (MINIMAL + "[train.policy]\nvlm_width = 'wide'\n", "`vlm_width`: Couldn't parse 'wide' into an int"),
+        (MINIMAL + "[train.policy]\nimage_resolution = [48, 48]\n", r"must be a multiple of vision_patch_size \(14\)"),
+        (
+            MINIMAL + 'policy_type = "pi05_force"\n[train.policy]\nuse_visual_memory = true\n',
+            "does not make a pi05_force config: .*use_visual_memory",
+        ),
         (MINIMAL + "[variants.h]\nforce_adapter = {force_history = 3}\n", r"\[variants.h\] must name its fusion"),
         (MINIMAL + '[variants.h]\nfusion = "fvlmoe"\nforce_adapter = {history = 3}\n', r"unknown keys \['history'\]"),
         (

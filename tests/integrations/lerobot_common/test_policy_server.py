@@ -22,7 +22,9 @@ from force_adapter_lerobot.policy_server import ForcePolicyServerConfig, is_loop
 
 SEMANTICS = "forcesim-delta-pose-wrench-v1"
 IMAGE = 56  # the sim policy's camera size: LeRobot serves only the checkpoint's image size
-FPS, DURATION_S = 20, 3.0
+# 5 Hz: a chunk of 4 actions covers 0.8 s, so a request delayed by a loaded machine still falls in the chunk
+# (LeRobot refuses an RTC delay beyond the chunk: "Invalid RTC delay", seen at 20 Hz beside other work)
+FPS, DURATION_S = 5, 3.0
 
 
 @pytest.fixture(scope="module")
