@@ -21,7 +21,8 @@ from pathlib import Path
 from lerobot_env_forcesim.tasks import TASKS
 
 from .commands import Layout
-from .pipeline import build_stages, check_folder, claim_folder
+from .ownership import check_folders, claim_folders
+from .pipeline import build_stages
 from .plan import EvalPlan, load_plan, shipped_plans
 from .report import load_cells, rate, write_report
 from .scheduler import ProcessRunner, StageFailed, run_stages, subprocess_env
@@ -60,8 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "--results the folder that holds its cells")  # fmt: skip
         if args.command == "run" and args.jobs < 1:
             raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-        for folder in (layout.output, layout.results):  # a read-only query leaves the folders unclaimed
-            (check_folder if args.command == "stages" else claim_folder)(folder, plan)
+        (check_folders if args.command == "stages" else claim_folders)(layout, plan)  # a query claims nothing
         runner = ProcessRunner(subprocess_env(threads=1), cwd=layout.output)
         stages = build_stages(plan, layout, runner, getattr(args, "device", "cpu"))
         if args.command == "stages":

@@ -29,29 +29,8 @@ from . import commands
 from .cells import summarize_eval
 from .commands import Layout
 from .machine import stack_versions
-from .plan import FORCE_REPLAY, NOMINAL, Plan, parse_plan
+from .plan import FORCE_REPLAY, NOMINAL, Plan
 from .scheduler import ProcessRunner, Stage, StageFailed
-
-PLAN_FILE = "plan.toml"
-
-
-def check_folder(folder: Path, plan: Plan) -> None:
-    """Refuse ``folder`` if another plan's results are there; writes nothing."""
-    stored = folder / PLAN_FILE
-    if stored.is_file() and parse_plan(stored.read_text()).digest != plan.digest:
-        raise ValueError(
-            f"{folder} holds the results of a different plan ({stored}); use another folder, or the plan that made it"
-        )
-
-
-def claim_folder(folder: Path, plan: Plan) -> None:
-    """Make ``folder`` this plan's, or refuse it if another plan's results are there. A plan that
-    computes the same (same digest) but reads differently (comments, published rates) is stored anew."""
-    check_folder(folder, plan)
-    folder.mkdir(parents=True, exist_ok=True)
-    stored = folder / PLAN_FILE
-    if not stored.is_file() or stored.read_text() != plan.source:
-        stored.write_text(plan.source)
 
 
 def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str) -> list[Stage]:

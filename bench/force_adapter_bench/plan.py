@@ -13,7 +13,6 @@ Every key is checked: an unknown key, task, variant or fusion is an error naming
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import tomllib
 from dataclasses import dataclass, field, fields
@@ -86,13 +85,8 @@ class Plan:
     record: RecordPlan = field(default_factory=RecordPlan)
     train: TrainPlan = field(default_factory=TrainPlan)
     eval: EvalPlan = field(default_factory=EvalPlan)
-    published: Published | None = field(default=None, compare=False, repr=False)  # not part of the digest
+    published: Published | None = field(default=None, compare=False, repr=False)  # changes nothing the plan computes
     source: str = field(default="", compare=False, repr=False)  # the TOML text
-
-    @property
-    def digest(self) -> str:
-        """A fingerprint of what the plan computes (the TOML's content), to refuse mixing plans in one folder."""
-        return hashlib.sha256(repr(self).encode()).hexdigest()[:16]
 
     @property
     def vocabulary_tasks(self) -> tuple[str, ...]:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.pipeline import claim_folder
+from force_adapter_bench.ownership import claim_folders
 from force_adapter_bench.plan import load_plan
 
 BIN = Path(sys.executable).parent
@@ -134,14 +134,14 @@ def test_a_results_folder_of_another_plan_is_refused(tmp_path, capsys):
     from force_adapter_bench.cli import main  # in this process: the command's own code, without its start-up
 
     (tmp_path / "tiny.toml").write_text(TINY)
-    (tmp_path / "other.toml").write_text(TINY.replace('"none", ', ""))
+    (tmp_path / "other.toml").write_text(TINY.replace('name = "tiny"', 'name = "other"'))
     out = tmp_path / "out"
     assert main(["stages", str(tmp_path / "tiny.toml"), "--output", str(out)]) == 0
     assert not out.exists()  # a read-only query claims nothing: another plan may still use the folder
-    claim_folder(out.resolve(), load_plan(tmp_path / "tiny.toml"))  # what a run does before its first stage
+    claim_folders(Layout(out.resolve(), (out / "results").resolve()), load_plan(tmp_path / "tiny.toml"))  # as a run
     for command in ("stages", "run"):
         assert main([command, str(tmp_path / "other.toml"), "--output", str(out)]) == 2
-        assert "holds the results of a different plan" in capsys.readouterr().err
+        assert "holds the results of a different plan, 'tiny'" in capsys.readouterr().err
 
 
 def test_a_training_resumes_where_its_folder_is_now(tiny_run):

@@ -1,4 +1,4 @@
-"""What a run does: only the stages unfinished cells need, in dependency order, refusing another plan's folder."""
+"""What a run does: only the stages unfinished cells need, in dependency order, each resumable."""
 
 import hashlib
 import json
@@ -9,7 +9,7 @@ import time
 import pytest
 import torch
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.pipeline import build_stages, claim_folder, remove_stage_folder, write_force_traces
+from force_adapter_bench.pipeline import build_stages, remove_stage_folder, write_force_traces
 from force_adapter_bench.plan import parse_plan
 from force_adapter_bench.scheduler import ProcessRunner, Stage, StageFailed, run_stages
 from safetensors.torch import save_file
@@ -81,17 +81,6 @@ def test_a_variant_with_force_windows_trains_after_its_windows_stage(tmp_path):
         "windows/press_pump/none" not in stages
         and "windows/press_pump/none" not in stages["train/press_pump/none"].needs
     )
-
-
-def test_a_folder_of_another_plan_is_refused(tmp_path):
-    claim_folder(tmp_path, PLAN)
-    claim_folder(tmp_path, PLAN)  # the same plan again: fine
-    other = parse_plan(PLAN.source.replace('"none", ', ""))
-    with pytest.raises(ValueError, match="holds the results of a different plan"):
-        claim_folder(tmp_path, other)
-    annotated = parse_plan("# the same runs, told more\n" + PLAN.source)
-    claim_folder(tmp_path, annotated)  # what it computes is the same: its text replaces the stored one
-    assert (tmp_path / "plan.toml").read_text() == annotated.source
 
 
 def test_stages_run_after_what_they_need_and_at_most_jobs_at_once():

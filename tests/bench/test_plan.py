@@ -1,6 +1,10 @@
 """Plans: the shipped ones load, and every bad key, task, variant, fusion or seed range is refused by name."""
 
+from pathlib import Path
+
 import pytest
+from force_adapter_bench.commands import Layout
+from force_adapter_bench.ownership import stage_definitions
 from force_adapter_bench.plan import FORCE_REPLAY, FORCE_ZERO, FUSIONS, NOISY_SENSOR, NOMINAL, load_plan, parse_plan
 
 MINIMAL = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
@@ -48,10 +52,11 @@ def test_the_recheck_plan_is_the_paper_plans_press_pump_fvlmoe_run():
     assert recheck.cells() == [("press_pump", "fvlmoe", NOMINAL)]
 
 
-def test_published_rates_are_read_and_leave_the_plans_digest_alone():
+def test_published_rates_are_read_and_change_no_stage():
     published = parse_plan(MINIMAL + '[published]\nsource = "a paper"\nsuccess = {press_pump = {fvlmoe = 0.8}}\n')
     assert published.published.success == {"press_pump": {"fvlmoe": 0.8}} and published.published.source == "a paper"
-    assert published.digest == parse_plan(MINIMAL).digest  # the same runs: a folder of results stays the plan's
+    layout = Layout(Path("/o"), Path("/r"))  # the same runs: a folder of results stays the plan's
+    assert stage_definitions(published, layout) == stage_definitions(parse_plan(MINIMAL), layout)
     ablations = load_plan("ablations").published.success["insert_plug"]
     assert ablations == {"none": 0.45, "linear_before_vlm": 0.55, "moe_before_vlm": 0.0, "concat_after_vlm": 0.6,
                          "fvlmoe": 0.8}  # fmt: skip

@@ -1,0 +1,84 @@
+"""Whose results a run's folders hold, and which edits of a plan keep them.
+
+A run stores its plan's text in its output and results folders. Running a plan there again is
+allowed when every stage already done there means the same under the plan given now: its
+definition is the command lines it and the stages it needs run (the same builders the stages
+use, so nothing here can drift from what runs). An edit that changes only stages not yet run
+(a mistyped evaluation setting found after the trainings, say) keeps the finished ones; an edit
+that would change a finished stage, or drop it, is refused naming it.
+"""
+
+from __future__ import annotations
+
+from . import commands
+from .commands import Layout
+from .plan import Plan, parse_plan
+
+PLAN_FILE = "plan.toml"
+DEFINITION_DEVICE = "cpu"  # where a stage runs does not change what it computes
+
+
+def stage_definitions(plan: Plan, layout: Layout) -> dict[str, tuple[str, ...]]:
+    """Every stage of ``plan`` -> the command lines that make its output, those of what it needs included."""
+    definitions = {f"record/{task}": (" ".join(commands.record_argv(plan, layout, task)),) for task in plan.tasks}
+    recordings = tuple(line for task in plan.tasks for line in definitions[f"record/{task}"])
+    definitions["tokenizer"] = (*recordings, " ".join(commands.tokenizer_argv(plan, layout)))
+    for task in plan.tasks:
+        for name in plan.fusions:
+            needs = definitions[f"record/{task}"] + definitions["tokenizer"]
+            if plan.force_windows(name) != (1, 0):
+                windows = (*definitions[f"record/{task}"], " ".join(commands.windows_argv(plan, layout, task, name)))
+                definitions[f"windows/{task}/{name}"] = windows
+                needs += windows
+            train = (*needs, " ".join(commands.train_argv(plan, layout, task, name, DEFINITION_DEVICE)))
+            definitions[f"train/{task}/{name}"] = train
+            for condition in plan.conditions(task, name):
+                line = " ".join(commands.eval_argv(plan, layout, task, name, condition, DEFINITION_DEVICE))
+                definitions[f"eval/{task}/{name}/{condition}"] = (*train, line)
+    return definitions
+
+
+def is_done(layout: Layout, stage: str) -> bool:
+    """Whether ``stage`` left results in the folders: its cell, its marker, or (a training) a checkpoint,
+    which a resume continues under the settings it started with."""
+    kind, *parts = stage.split("/")
+    if kind == "eval":
+        return layout.cell_result(*parts).is_file()
+    if kind == "train" and (layout.train_dir(*parts) / "checkpoints").is_dir():
+        return True
+    return layout.stage_record(stage).is_file()
+
+
+def check_folders(layout: Layout, plan: Plan) -> None:
+    """Refuse the run's folders if they hold another plan's results, or finished stages that ``plan``
+    defines differently or drops; writes nothing."""
+    definitions = stage_definitions(plan, layout)
+    for folder in (layout.output, layout.results):
+        stored = folder / PLAN_FILE
+        if not stored.is_file():
+            continue
+        before = parse_plan(stored.read_text())
+        if before.name != plan.name:
+            raise ValueError(
+                f"{folder} holds the results of a different plan, {before.name!r} ({stored}); use another folder"
+            )
+        changed = [
+            stage for stage, definition in stage_definitions(before, layout).items()
+            if definitions.get(stage) != definition and is_done(layout, stage)
+        ]  # fmt: skip
+        if changed:
+            raise ValueError(
+                f"{folder} holds finished stages that this plan changes or drops ({len(changed)}: "
+                f"{', '.join(changed[:4])}{', ...' if len(changed) > 4 else ''}), made under the plan in {stored}: "
+                "run that plan, change only stages not yet run, or use another folder"
+            )
+
+
+def claim_folders(layout: Layout, plan: Plan) -> None:
+    """Make the run's folders this plan's (`check_folders` first); the plan's text is stored anew."""
+    check_folders(layout, plan)
+    for folder in (layout.output, layout.results):
+        folder.mkdir(parents=True, exist_ok=True)
+        stored = folder / PLAN_FILE
+        if not stored.is_file() or stored.read_text() != plan.source:
+            stored.write_text(plan.source)
