@@ -28,7 +28,7 @@ from safetensors import SafetensorError, safe_open
 from . import commands
 from .cells import summarize_eval
 from .commands import Layout
-from .machine import stack_versions
+from .machine import describe, stack_versions
 from .plan import FORCE_REPLAY, NOMINAL, Plan
 from .scheduler import ProcessRunner, Stage, StageFailed
 
@@ -156,7 +156,9 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     if intact is not None and trained_steps(intact) == plan.train.steps:  # finished, cut off before its marker
         argv = None
     elif intact is not None:
-        argv = commands.resume_argv(plan, layout, task, fusion, intact)  # a later checkpoint cut off mid-save is written again
+        argv = commands.resume_argv(
+            plan, layout, task, fusion, intact
+        )  # a later checkpoint cut off mid-save is written again
     else:
         if folder.exists():  # started but never checkpointed whole: lerobot-train refuses an existing folder
             remove_stage_folder(folder, layout)
@@ -173,7 +175,8 @@ def _train(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task:
     if step != plan.train.steps:
         raise StageFailed(f"{stage} ended at step {step}, not {plan.train.steps}; see {layout.log(stage)}")
     _mark(layout, stage, wall_s=spent + time.perf_counter() - start, steps=step, parameters=_parameters(checkpoint),
-          checkpoint_sha256=file_sha256(checkpoint / "model.safetensors"), versions=stack_versions())  # fmt: skip
+          checkpoint_sha256=file_sha256(checkpoint / "model.safetensors"), versions=stack_versions(),
+          machine=describe(threads=1))  # fmt: skip
     partial.unlink()
 
 
@@ -248,6 +251,7 @@ def _evaluate(
         "parameters": train["parameters"], "checkpoint_sha256": train.get("checkpoint_sha256"),
         "train_wall_s": train["wall_s"], "eval_wall_s": time.perf_counter() - start,
         "versions": stack_versions(), "train_versions": train.get("versions"),
+        "machine": describe(threads=1), "train_machine": train.get("machine"),
         "video": _keep_video(folder, layout, stage),
     }  # fmt: skip
     path = layout.cell_result(task, fusion, condition)

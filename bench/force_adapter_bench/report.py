@@ -206,6 +206,19 @@ def software(cells: dict) -> str:
     return "; ".join(f"{name}: {n} cell{'s' * (n != 1)}" for name, n in sorted(counts.items()))
 
 
+def machines(cells: dict, unrecorded: dict[str, Any]) -> str:
+    """The machine that evaluated the cells, or each one with its count of cells; ``unrecorded`` stands for
+    cells written before cells named theirs."""
+    counts: dict[str, int] = {}
+    for cell in cells.values() or [{}]:
+        machine = cell.get("machine") or unrecorded
+        name = f"{machine['cpu']}, {machine['cores']} cores, one thread a process; Python {machine['python']}"
+        counts[name] = counts.get(name, 0) + 1
+    if len(counts) == 1:
+        return next(iter(counts))
+    return "; ".join(f"{name} ({n} cell{'s' * (n != 1)})" for name, n in sorted(counts.items()))
+
+
 def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> list[str]:
     params = {f: c["parameters"] for (_, f, _), c in cells.items()}
     lines = ["## Set-up", ""]
@@ -222,9 +235,7 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
         kinds[name.split("/")[0]] = kinds.get(name.split("/")[0], 0.0) + wall
     lines.append("- Wall time of the stages (summed over stages run in parallel): "
                  + ", ".join(f"{k} {v / 60:.1f} min" for k, v in kinds.items()))  # fmt: skip
-    lines.append(
-        f"- Machine: {machine['cpu']}, {machine['cores']} cores, one thread a process; Python {machine['python']}"
-    )
+    lines.append("- Machine: " + machines(cells, machine))
     lines.append("- Software of the cells: " + software(cells))
     videos = [(key, c["video"]) for key, c in sorted(cells.items()) if c.get("video")]
     if videos:
@@ -278,11 +289,12 @@ def plot(plan: Plan, cells: dict, folder: Path) -> list[Path]:
     return paths
 
 
-def stage_walls(stages: Path, cells: dict) -> dict[str, float]:
-    """Wall seconds per stage: recordings and the tokenizer from their markers under ``stages`` (if this
-    machine ran them), trainings and evaluations from the cells' result files (which are kept). A policy
-    trained again for some of its cells counts both trainings."""
-    walls = {}
+def stage_walls(stages: Path, cells: dict, earlier: dict[str, float]) -> dict[str, float]:
+    """Wall seconds per stage: recordings and the tokenizer from their markers under ``stages`` if this
+    machine ran them, else as an earlier report of these results gave them (``earlier``); trainings and
+    evaluations from the cells' result files (which are kept). A policy trained again for some of its
+    cells counts both trainings."""
+    walls = {name: wall for name, wall in earlier.items() if name.startswith(("record/", "tokenizer"))}
     for marker in sorted(stages.glob("*.json")) if stages.is_dir() else []:
         name = marker.name.removesuffix(".json").replace("__", "/")
         if name.startswith(("record/", "tokenizer")):
@@ -292,22 +304,25 @@ def stage_walls(stages: Path, cells: dict) -> dict[str, float]:
     for (task, fusion, condition), cell in sorted(cells.items()):
         trainings.setdefault(f"train/{task}/{fusion}", {})[training_of(cell)] = cell["train_wall_s"]
         evals[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
-    return walls | {name: sum(runs.values()) for name, runs in trainings.items()} | evals
+    return dict(sorted(walls.items())) | {name: sum(runs.values()) for name, runs in trainings.items()} | evals
 
 
 def write_report(plan: Plan, results: Path, stages: Path) -> Path:
-    """Write report.md, results.json and the plots into ``results``; returns the report's path."""
+    """Write report.md, results.json and the plots into ``results``; returns the report's path. What only
+    an earlier results.json knows (recording and tokenizer times run on another machine, the machine of
+    cells that do not name theirs) is kept, so re-rendering committed results changes nothing it knew."""
     cells = load_cells(results)
-    walls = stage_walls(stages, cells)
-    info = describe(threads=1)
+    earlier = json.loads((results / "results.json").read_text()) if (results / "results.json").is_file() else {}
+    walls = stage_walls(stages, cells, earlier.get("stage_wall_s", {}))
+    unrecorded = earlier.get("machine") or describe(threads=1)  # first written by the machine that ran the cells
     results.mkdir(parents=True, exist_ok=True)
     plot(plan, cells, results)
     (results / "results.json").write_text(json.dumps({
-        "plan": plan.name, "machine": info, "stage_wall_s": walls,
+        "plan": plan.name, "machine": unrecorded, "stage_wall_s": walls,
         "cells": [cells[key] for key in sorted(cells)],
     }, indent=2))  # fmt: skip
     path = results / "report.md"
-    text = render_markdown(plan, cells, walls, info)
+    text = render_markdown(plan, cells, walls, unrecorded)
     text += "\n![success](success_rate.png)\n\n![peak force](peak_force.png)\n" if cells else ""
     path.write_text(text)
     return path

@@ -1,10 +1,12 @@
 """Cell results from lerobot-eval's file and the simulator's metrics file; the report rendered on fixtures."""
 
 import json
+import shutil
+from pathlib import Path
 
 import pytest
 from force_adapter_bench.cells import summarize_eval
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan import load_plan, parse_plan
 from force_adapter_bench.report import (
     load_cells,
     render_markdown,
@@ -187,5 +189,35 @@ def test_a_policy_trained_twice_counts_both_trainings_wall_time(tmp_path):
     again = cell("press_pump", "fvlmoe", "force_zero", 0, train_wall_s=75.0, checkpoint_sha256="b" * 64)
     replay = cell("press_pump", "fvlmoe", "force_replay", 0, train_wall_s=75.0, checkpoint_sha256="b" * 64)
     cells = {(c["task"], c["fusion"], c["condition"]): c for c in (first, again, replay)}
-    walls = stage_walls(tmp_path / "no-stages", cells)
+    walls = stage_walls(tmp_path / "no-stages", cells, {})
     assert walls["train/press_pump/fvlmoe"] == 135.0 and walls["eval/press_pump/fvlmoe/force_zero"] == 6.0
+
+
+def test_a_report_rendered_again_elsewhere_keeps_what_only_its_earlier_report_knew(tmp_path):
+    """Re-rendering committed results dropped the recording and tokenizer times and named the rendering
+    machine as the one that ran the cells."""
+    ran = {"cpu": "the machine that ran them", "cores": 2, "threads": 1, "python": "3.12.1"}
+    for c in (cell("press_pump", "none", "nominal", 1), cell("press_pump", "fvlmoe", "nominal", 3)):
+        (tmp_path / "cells").mkdir(exist_ok=True)
+        (tmp_path / "cells" / f"{c['task']}__{c['fusion']}__{c['condition']}.json").write_text(json.dumps(c))
+    earlier = {"plan": "t", "machine": ran, "stage_wall_s": {"record/press_pump": 231.0, "tokenizer": 8.0}}
+    (tmp_path / "results.json").write_text(json.dumps(earlier))
+    report = write_report(PLAN, tmp_path, tmp_path / "no-stages").read_text()
+    again = json.loads((tmp_path / "results.json").read_text())
+    assert again["machine"] == ran and again["stage_wall_s"]["record/press_pump"] == 231.0
+    assert "- Machine: the machine that ran them, 2 cores" in report and "record 3.9 min, tokenizer 0.1 min" in report
+    assert write_report(PLAN, tmp_path, tmp_path / "no-stages").read_text() == report  # and again: unchanged
+    (tmp_path / "cells" / "press_pump__none__nominal.json").write_text(json.dumps(
+        cell("press_pump", "none", "nominal", 1) | {"machine": {**ran, "cpu": "another machine"}}))  # fmt: skip
+    mixed = write_report(PLAN, tmp_path, tmp_path / "no-stages").read_text()
+    assert "- Machine: another machine, 2 cores, one thread a process; Python 3.12.1 (1 cell); the machine" in mixed
+
+
+@pytest.mark.parametrize("name", ["paper", "ablations", "hosts_pi05", "hosts_smolvla", "paper_press_pump_fvlmoe"])
+def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
+    committed = Path(__file__).parents[2] / "benchmarks" / "results" / "closed_loop" / name
+    copy = tmp_path / name
+    shutil.copytree(committed, copy, ignore=shutil.ignore_patterns("videos"))
+    write_report(load_plan(name), copy, tmp_path / "no-stages")
+    assert (copy / "report.md").read_text() == (committed / "report.md").read_text()
+    assert json.loads((copy / "results.json").read_text()) == json.loads((committed / "results.json").read_text())
