@@ -25,7 +25,7 @@ from .ownership import check_folders, claim_folders
 from .pipeline import build_stages
 from .plan import EvalPlan, load_plan, shipped_plans
 from .report import load_cells, rate, write_report
-from .scheduler import ProcessRunner, StageFailed, run_stages, subprocess_env
+from .scheduler import ProcessRunner, StageFailed, Terminated, run_stages, subprocess_env, terminations_interrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -69,14 +69,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{stage.name:50s} {'to run' if stage.has_work else 'done'}")
             return 0
         if args.command == "run":
-            run_stages(stages, args.jobs, runner)
+            with terminations_interrupt():
+                run_stages(stages, args.jobs, runner)
         report = write_report(plan, layout.results, layout.output / "stages")
     except (OSError, ValueError, StageFailed) as error:
         print(f"force-adapter-bench: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("force-adapter-bench: interrupted; run the same command again to continue", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as interrupt:  # the running subprocesses were stopped first (run_stages)
+        print(f"force-adapter-bench: interrupted{f' ({interrupt})' if isinstance(interrupt, Terminated) else ''}; "
+              "run the same command again to continue", file=sys.stderr)  # fmt: skip
+        return 128 + interrupt.signum if isinstance(interrupt, Terminated) else 130
     print_summary(plan, layout, report)
     return 0
 

@@ -13,7 +13,8 @@ import signal
 import subprocess
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +39,31 @@ class Stage:
 
 class StageFailed(RuntimeError):
     pass
+
+
+class Terminated(KeyboardInterrupt):
+    """A SIGTERM or SIGHUP (a timeout, a closed terminal, a session that ends), taken as a Ctrl-C."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextmanager
+def terminations_interrupt() -> Iterator[None]:
+    """Within it, SIGTERM and SIGHUP interrupt the run as Ctrl-C does. The stages' subprocesses run in
+    sessions of their own (so that one Ctrl-C is forwarded once), so a run killed by these signals left
+    its lerobot-train running: it went on writing checkpoints beside the rerun's resumed training."""
+
+    def terminate(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    previous = {signum: signal.signal(signum, terminate) for signum in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 @dataclass

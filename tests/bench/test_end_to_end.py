@@ -4,8 +4,10 @@ import csv
 import hashlib
 import json
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from importlib import metadata
 from pathlib import Path
 
@@ -167,3 +169,35 @@ def test_a_training_resumes_where_its_folder_is_now(tiny_run):
         assert json.loads((moved / "results" / "cells" / "press_pump__none__nominal.json").read_text())["episodes"] == 2
     finally:
         away.rename(tmp_path / "out")
+
+
+def running_commands_naming(folder: Path) -> list[str]:
+    """The command lines of this machine's processes that name ``folder``."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            line = cmdline.read_bytes().replace(b"\0", b" ").decode()
+        except OSError:  # it ended meanwhile
+            continue
+        if str(folder) in line:
+            found.append(line)
+    return found
+
+
+def test_a_terminated_run_stops_its_stages_subprocesses(tmp_path):
+    """A run killed by a timeout (SIGTERM) left its subprocess running, in a session of its own: a rerun's
+    resumed training then trained beside the old one in the same folder (issue 27 item 2)."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    log = tmp_path / "out" / "logs" / "record__press_pump.log"
+    run = subprocess.Popen([str(BIN / "force-adapter-bench"), "run", "tiny.toml", "--output", "out"], cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while not (log.is_file() and "forcesim-record" in log.read_text()):
+        assert time.monotonic() < deadline and run.poll() is None, "the recording never started"
+        time.sleep(0.2)
+    time.sleep(2)  # the recording is under way
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 128 + signal.SIGTERM and "interrupted (SIGTERM); run the same command again" in err
+    assert running_commands_naming(tmp_path) == []
+    assert not (tmp_path / "out" / "stages" / "record__press_pump.json").exists()  # nothing marked finished

@@ -50,19 +50,21 @@ def _signal_group(group: int, signum: int) -> None:
         os.killpg(group, signum)
 
 
-def assert_resumes_exactly(output: Path, root: Path) -> str:
-    """Resume ``output``'s 4-step run from its step-2 checkpoint in a copy; its step-4 weights must equal
-    the uninterrupted run's bit for bit. Returns the resumed run's log."""
+def assert_resumes_exactly(output: Path, root: Path, resume_from: int = 2, end: int = 4) -> str:
+    """Resume ``output``'s run from its ``resume_from`` checkpoint in a copy, as a run killed before its next
+    checkpoint is; its ``end`` weights must equal the uninterrupted run's bit for bit. Returns the resumed
+    run's log."""
     from safetensors.torch import load_file
 
     resumed = root / f"{output.name}_resumed"
     shutil.copytree(output, resumed, symlinks=True)
-    shutil.rmtree(resumed / "checkpoints" / "000004")
+    for later in (p for p in (resumed / "checkpoints").iterdir() if p.name.isdigit() and int(p.name) > resume_from):
+        shutil.rmtree(later)
     (resumed / "checkpoints" / "last").unlink()
-    config = resumed / "checkpoints" / "000002" / "pretrained_model" / "train_config.json"
+    config = resumed / "checkpoints" / f"{resume_from:06d}" / "pretrained_model" / "train_config.json"
     log = run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", f"--output_dir={resumed}"], root)
-    uninterrupted = load_file(output / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
-    continued = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    weights = Path("checkpoints") / f"{end:06d}" / "pretrained_model" / "model.safetensors"
+    uninterrupted, continued = load_file(output / weights), load_file(resumed / weights)
     assert uninterrupted.keys() == continued.keys()
     different = [key for key, value in uninterrupted.items() if not torch.equal(value, continued[key])]
     assert not different, different[:5]

@@ -62,6 +62,19 @@ def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, 
     assert "step:3" in log and "step:1 " not in log
 
 
+def test_a_run_resumed_across_an_epoch_continues_to_the_same_weights(assets):
+    """Issue 27 item 2: a resumed demo training (many epochs) gave another result. One 12-frame episode at
+    batch 2 is an epoch of 6 steps: resumed at step 4, the run reshuffles at step 6 as the uninterrupted one."""
+    dataset = assets["root"] / "one_episode"
+    if not dataset.exists():
+        make_force_dataset(dataset, episodes=1, seed=5)
+    output = assets["root"] / "epochs"
+    run(train_args(assets, output, "--steps=8", "--save_freq=4", "--policy.force_adapter.fusion=none",
+                   dataset=dataset), assets["root"])  # fmt: skip
+    log = assert_resumes_exactly(output, assets["root"], resume_from=4, end=8)
+    assert "step:7" in log and "epch:1" in log and "step:3 " not in log
+
+
 def test_from_pretrained_rebuilds_config_adapter_and_processors(trained, assets):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
