@@ -192,18 +192,21 @@ def _time_spent(partial: Path, log: Path) -> float:
 
 
 def intact_checkpoint(folder: Path) -> Path | None:
-    """The newest ``checkpoints/<step>/pretrained_model`` of a training folder whose weights, configs and step
-    all read (a session that ended mid-save leaves a damaged last one); None if there is none."""
+    """The newest ``checkpoints/<step>/pretrained_model`` of a training folder whose weights, configs and
+    training state (step, RNG, scheduler, optimizer: what ``--resume`` loads, in the order LeRobot writes
+    it) all read; a session that ended mid-save leaves a damaged last one. None if there is none."""
     for step in sorted((folder / "checkpoints").glob("[0-9]*"), reverse=True):
-        model = step / "pretrained_model"
+        model, state = step / "pretrained_model", step / "training_state"
         try:
-            with safe_open(model / "model.safetensors", "pt"):
-                pass
             for path in (
-                model / "config.json",
-                model / "train_config.json",
-                step / "training_state" / "training_step.json",
+                model / "model.safetensors",
+                state / "rng_state.safetensors",
+                state / "optimizer_state.safetensors",
             ):
+                with safe_open(path, "pt"):
+                    pass
+            for path in (model / "config.json", model / "train_config.json", state / "training_step.json",
+                         state / "scheduler_state.json", state / "optimizer_param_groups.json"):  # fmt: skip
                 json.loads(path.read_text())
         except (OSError, ValueError, SafetensorError):  # JSONDecodeError is a ValueError
             continue

@@ -164,7 +164,12 @@ def checkpoint(layout, step):
     """What lerobot-train leaves at ``step``: its step, weights (one tensor holding the step) and configs."""
     folder = layout.train_dir("press_pump", "none") / "checkpoints"
     (folder / f"{step:06d}" / "training_state").mkdir(parents=True, exist_ok=True)
-    (folder / f"{step:06d}" / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
+    state = folder / f"{step:06d}" / "training_state"
+    (state / "training_step.json").write_text(json.dumps({"step": step}))
+    for name in ("rng_state", "optimizer_state"):
+        save_file({"state": torch.zeros(1)}, state / f"{name}.safetensors")
+    for name in ("scheduler_state", "optimizer_param_groups"):
+        (state / f"{name}.json").write_text("{}")
     model = folder / f"{step:06d}" / "pretrained_model"
     model.mkdir(exist_ok=True)
     save_file({"step": torch.tensor([float(step)])}, model / "model.safetensors")
@@ -245,7 +250,11 @@ def test_no_stage_deletes_a_folder_that_is_not_its_own(tmp_path, name):
     assert not other.exists() and layout.output.is_dir()
 
 
-@pytest.mark.parametrize("damaged", ["model.safetensors", "train_config.json", "training_step.json"])
+@pytest.mark.parametrize(
+    "damaged",
+    ["model.safetensors", "train_config.json", "training_step.json", "rng_state.safetensors", "scheduler_state.json",
+     "optimizer_state.safetensors"],
+)  # fmt: skip
 def test_a_training_resumes_from_its_newest_intact_checkpoint(tmp_path, monkeypatch, damaged):
     """A session that ended while lerobot-train saved leaves a cut-off last checkpoint, which blocked every resume."""
     from force_adapter_bench import pipeline
@@ -256,7 +265,8 @@ def test_a_training_resumes_from_its_newest_intact_checkpoint(tmp_path, monkeypa
     for step in (2, 4):
         checkpoint(layout, step)
     last = layout.train_dir("press_pump", "none") / "checkpoints" / "000004"
-    path = {"training_step.json": last / "training_state" / damaged}.get(damaged, last / "pretrained_model" / damaged)
+    in_state = damaged not in ("model.safetensors", "train_config.json")
+    path = last / ("training_state" if in_state else "pretrained_model") / damaged
     path.write_bytes(b"")
     runner = FakeRunner(layout, reach=6)
     pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
