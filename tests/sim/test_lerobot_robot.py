@@ -130,3 +130,39 @@ def test_without_real_time_an_episode_lasts_its_control_steps_however_slow_the_c
 def test_invalid_settings_are_refused(settings, message):
     with pytest.raises(ConfigError, match=message):
         ForceSimRobotConfig(**settings)
+
+
+def test_a_stale_reading_mid_recording_keeps_the_finished_episodes_and_says_how_to_continue(tmp_path, monkeypatch):
+    """The error that ends lerobot-record says what was kept and how to go on, and both are true."""
+    from lerobot.configs.dataset import DatasetRecordConfig
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.scripts.lerobot_record import RecordConfig, record
+    from lerobot_env_forcesim.ft_sensor import ForceSimSensor
+    from lerobot_robot_ft import StaleReading, WrenchReading
+
+    monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
+    read = ForceSimSensor.read
+
+    def stalls_in_the_second_episode(self) -> WrenchReading:
+        reading = read(self)
+        if live_robot().episode == 1 and reading.sequence >= 3:  # the link stalls 3 frames into episode 1
+            return WrenchReading(reading.wrench, age_s=0.5, sequence=reading.sequence)
+        return reading
+
+    def recording(episodes: int, resume: bool) -> RecordConfig:
+        arm = ForceSimRobotConfig(task=TASK, image_size=SIZE, fps=FPS, episode_time_s=1.0, calibration_dir=tmp_path)
+        robot = WithFTSensorConfig(robot=arm, sensor=ForceSimSensorConfig(), calibration_dir=tmp_path, max_age_s=0.1)
+        dataset = DatasetRecordConfig(
+            repo_id="local/sim", single_task="press the pump", root=tmp_path / "recorded", fps=FPS,
+            episode_time_s=1.0, reset_time_s=0, num_episodes=episodes, video=False, push_to_hub=False,
+        )  # fmt: skip
+        teleop = ForceSimExpertConfig(calibration_dir=tmp_path)
+        return RecordConfig(robot=robot, dataset=dataset, teleop=teleop, play_sounds=False, resume=resume)
+
+    monkeypatch.setattr(ForceSimSensor, "read", stalls_in_the_second_episode)
+    with pytest.raises(StaleReading, match=r"500.0 ms old.*episodes it had finished are saved.*--resume=true"):
+        record(recording(episodes=3, resume=False))
+    assert LeRobotDataset("local/sim", root=tmp_path / "recorded").meta.total_episodes == 1
+    monkeypatch.setattr(ForceSimSensor, "read", read)
+    record(recording(episodes=2, resume=True))  # the two still to record
+    assert LeRobotDataset("local/sim", root=tmp_path / "recorded").meta.total_episodes == 3

@@ -19,7 +19,15 @@ from lerobot.robots import Robot, make_robot_from_config
 
 from .config_with_ft_sensor import WithFTSensorConfig
 from .rollout_names import RolloutNames
-from .sensor import AXES, StaleReading
+from .sensor import AXES, SensorError, StaleReading
+
+# What the error that ends a recording says (LeRobot's traceback comes first): lerobot-record saves each
+# episode as it ends and finalizes the dataset on its way out, so only the episode under way is lost.
+AFTER_A_REFUSED_FRAME = (
+    "if this ended lerobot-record, the episodes it had finished are saved and only the one under way is lost: "
+    "check the sensor's link, then run the same command with --resume=true and --dataset.num_episodes set to "
+    "the episodes still to record"
+)
 
 
 class WithFTSensor(Robot):
@@ -109,11 +117,14 @@ class WithFTSensor(Robot):
 
     def get_observation(self) -> dict:
         observation = self.robot.get_observation()
-        reading = self.sensor.read()  # raises on a device fault or a stalled stream
+        try:
+            reading = self.sensor.read()  # raises on a device fault or a stalled stream
+        except SensorError as error:
+            raise type(error)(f"{error}; {AFTER_A_REFUSED_FRAME}") from error
         if reading.age_s > self.config.max_age_s:
             raise StaleReading(
                 f"the newest F/T reading is {1000 * reading.age_s:.1f} ms old, over --robot.max_age_s "
-                f"({1000 * self.config.max_age_s:.1f} ms): the frame is refused"
+                f"({1000 * self.config.max_age_s:.1f} ms): the frame is refused; {AFTER_A_REFUSED_FRAME}"
             )
         wrench = dict(zip(self.wrench_names, map(float, reading.wrench), strict=True))
         return self._observation_names.outgoing({**observation, **wrench})
