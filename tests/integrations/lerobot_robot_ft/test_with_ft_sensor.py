@@ -174,7 +174,10 @@ def test_lerobot_record_records_the_wrench_and_split_force_moves_it_to_observati
     monkeypatch.setattr(fake_arm.FakeLeader, "actions_given", 0)
     touching = lambda t: WRENCH + (CONTACT if fake_arm.FakeLeader.actions_given >= 5 else 0)  # noqa: E731
     with NetFTEmulator(wrench=touching) as device:
-        robot = robot_from_flags(device, tmp_path).config
+        # the emulator streams from a thread of this process, which the recording's own work can hold off
+        # for longer than the default 50 ms (seen in a loaded CI run); staleness has its own tests above
+        lenient = ("--robot.sensor.timeout_s=1.0", "--robot.max_age_s=1.0")
+        robot = robot_from_flags(device, tmp_path, *lenient).config
         dataset = DatasetRecordConfig(
             repo_id="local/ft", single_task="press", root=tmp_path / "recorded", fps=10, episode_time_s=1.5,
             reset_time_s=0, num_episodes=1, video=False, push_to_hub=False,
