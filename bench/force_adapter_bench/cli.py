@@ -21,7 +21,7 @@ from pathlib import Path
 from lerobot_env_forcesim.tasks import TASKS
 
 from .commands import Layout
-from .ownership import check_folders, claim_folders
+from .ownership import check_folders, claim_folders, exclusive_use
 from .pipeline import build_stages
 from .plan import EvalPlan, load_plan, shipped_plans
 from .report import load_cells, rate, write_report
@@ -61,17 +61,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "--results the folder that holds its cells")  # fmt: skip
         if args.command == "run" and args.jobs < 1:
             raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-        (check_folders if args.command == "stages" else claim_folders)(layout, plan)  # a query claims nothing
-        runner = ProcessRunner(subprocess_env(threads=1), cwd=layout.output)
-        stages = build_stages(plan, layout, runner, getattr(args, "device", "cpu"))
-        if args.command == "stages":
-            for stage in stages:
+        if args.command == "stages":  # a read-only query: it claims nothing
+            check_folders(layout, plan)
+            for stage in build_stages(plan, layout, ProcessRunner(subprocess_env(threads=1)), "cpu"):
                 print(f"{stage.name:50s} {'to run' if stage.has_work else 'done'}")
             return 0
-        if args.command == "run":
-            with terminations_interrupt():
-                run_stages(stages, args.jobs, runner)
-        report = write_report(plan, layout.results, layout.output / "stages")
+        with exclusive_use(layout.output) as lock:
+            claim_folders(layout, plan)
+            if args.command == "run":
+                runner = ProcessRunner(subprocess_env(threads=1), cwd=layout.output, keep_fds=(lock,))
+                stages = build_stages(plan, layout, runner, args.device)
+                with terminations_interrupt():
+                    run_stages(stages, args.jobs, runner)
+            report = write_report(plan, layout.results, layout.output / "stages")
     except (OSError, ValueError, StageFailed) as error:
         print(f"force-adapter-bench: error: {error}", file=sys.stderr)
         return 2

@@ -10,11 +10,17 @@ that would change a finished stage, or drop it, is refused naming it.
 
 from __future__ import annotations
 
+import fcntl
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
 from . import commands
 from .commands import Layout
 from .plan import Plan, parse_plan
 
 PLAN_FILE = "plan.toml"
+LOCK_FILE = ".lock"
 DEFINITION_DEVICE = "cpu"  # where a stage runs does not change what it computes
 
 
@@ -82,3 +88,20 @@ def claim_folders(layout: Layout, plan: Plan) -> None:
         stored = folder / PLAN_FILE
         if not stored.is_file() or stored.read_text() != plan.source:
             stored.write_text(plan.source)
+
+
+@contextmanager
+def exclusive_use(folder: Path) -> Iterator[int]:
+    """Hold ``folder`` for one run: a lock on ``folder/.lock``; yields its file descriptor, which the run
+    passes to its subprocesses, so that a stage left running by a killed run (SIGKILL cannot be caught)
+    still holds the folder and a rerun is refused rather than training beside it."""
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / LOCK_FILE, "a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(
+                f"{folder} is in use by another force-adapter-bench run, or by a stage that a killed run left "
+                f"running (see the processes naming {folder}); wait for it to end or stop it, then run again"
+            ) from None
+        yield lock.fileno()

@@ -72,6 +72,7 @@ class ProcessRunner:
 
     env: dict[str, str]
     cwd: Path | None = None  # the run's output folder: whatever a tool drops in its working folder stays there
+    keep_fds: tuple[int, ...] = ()  # open in every subprocess: the run's folder lock (`exclusive_use`)
     _running: set[subprocess.Popen] = field(default_factory=set)
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -83,7 +84,13 @@ class ProcessRunner:
             out.flush()
             # A new session: a Ctrl-C in the terminal reaches this process only, which forwards it.
             process = subprocess.Popen(
-                argv, stdout=out, stderr=subprocess.STDOUT, env=self.env, cwd=self.cwd, start_new_session=True
+                argv,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                env=self.env,
+                cwd=self.cwd,
+                start_new_session=True,
+                pass_fds=self.keep_fds,
             )
             with self._lock:
                 self._running.add(process)

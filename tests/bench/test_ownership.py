@@ -1,12 +1,16 @@
 """Whose results a run's folders hold: another plan is refused, an edit of unrun stages keeps finished ones."""
 
 import json
+import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.ownership import check_folders, claim_folders, stage_definitions
+from force_adapter_bench.ownership import check_folders, claim_folders, exclusive_use, stage_definitions
 from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.scheduler import ProcessRunner
 
 PLAN = parse_plan(
     'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
@@ -84,3 +88,21 @@ def test_a_stage_is_defined_by_its_own_commands_and_those_of_what_it_needs():
     assert changed == {f"train/press_pump/{f}" for f in PLAN.fusions} | {
         f"eval/{t}/{f}/{c}" for t, f, c in PLAN.cells()
     }
+
+
+def test_a_folder_in_use_by_a_run_or_by_a_stage_it_left_running_is_refused(tmp_path):
+    """The lock travels to the stages' subprocesses: one that outlives its killed run still holds the folder."""
+    folder = tmp_path / "out"
+    with exclusive_use(folder) as lock:
+        with pytest.raises(ValueError, match="is in use by another force-adapter-bench run"), exclusive_use(folder):
+            pass
+        runner = ProcessRunner({}, keep_fds=(lock,))
+        stage = threading.Thread(target=runner.run, args=([sys.executable, "-c", "import time; time.sleep(4)"],
+                                                          tmp_path / "stage.log"))  # fmt: skip
+        stage.start()
+        time.sleep(0.5)
+    with pytest.raises(ValueError, match="or by a stage that a killed run left running"), exclusive_use(folder):
+        pass  # the run has ended; its stage has not
+    stage.join()
+    with exclusive_use(folder):  # free again
+        pass
