@@ -86,6 +86,9 @@ class Plan:
     train: TrainPlan = field(default_factory=TrainPlan)
     eval: EvalPlan = field(default_factory=EvalPlan)
     published: Published | None = field(default=None, compare=False, repr=False)  # changes nothing the plan computes
+    # (policy, baseline) pairs the plan is run to test, on each task's nominal cells: the report's primary
+    # comparisons, corrected for their number; every other comparison it shows is exploratory
+    primary: tuple[tuple[str, str], ...] = field(default=(), compare=False, repr=False)
     source: str = field(default="", compare=False, repr=False)  # the TOML text
 
     @property
@@ -165,6 +168,7 @@ def parse_plan(text: str) -> Plan:
         policy_type=_typed("policy_type", data.get("policy_type", "pi0_force"), str),
         image_size=_typed("image_size", data.get("image_size", 64), int),
         published=_published(data["published"]) if "published" in data else None,
+        primary=tuple(_pair(pair) for pair in _typed("primary", data.get("primary", []), list)),
         source=text,
         **parts,
     )
@@ -201,6 +205,12 @@ def _variant(name: str, data: Any) -> Variant:
     except ConfigError as error:
         raise ValueError(f"plan: [variants.{name}]: {error}") from None
     return Variant(fusion=data["fusion"], force_adapter=options)
+
+
+def _pair(data: Any) -> tuple[str, str]:
+    if not (isinstance(data, list) and len(data) == 2 and all(isinstance(name, str) for name in data)):
+        raise ValueError(f"plan: primary comparisons are [policy, baseline] pairs of names, got {data!r}")
+    return data[0], data[1]
 
 
 def _published(data: Any) -> Published:
@@ -282,6 +292,11 @@ def _validate(plan: Plan) -> None:
         unknown = sorted(set(rates) - set(plan.fusions))
         if unknown:
             raise ValueError(f"plan: published.success.{task} names {unknown}, not in fusions {list(plan.fusions)}")
+    for policy, baseline in plan.primary:
+        if policy == baseline or {policy, baseline} - set(plan.fusions):
+            raise ValueError(
+                f"plan: primary comparison [{policy!r}, {baseline!r}] must name two of fusions {list(plan.fusions)}"
+            )
     if len(set(plan.tasks)) < len(plan.tasks) or len(set(plan.fusions)) < len(plan.fusions):
         raise ValueError(f"plan: tasks {list(plan.tasks)} and fusions {list(plan.fusions)} must not repeat")
     positive = {

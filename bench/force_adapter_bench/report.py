@@ -3,7 +3,8 @@
 Tables: success per task and fusion with the average (the paper's Table 1), force sensitivity
 (each force-reading policy with its force zeroed and replaced by another episode's), the force
 and task measures of every nominal cell, and generalization to the variants and a noisier sensor
-(the paper's Table 3). Each rate carries its Wilson 95% interval.
+(the paper's Table 3). Each rate carries its Wilson 95% interval; the comparisons of two policies
+carry their tests (`comparisons`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from .comparisons import render as render_comparisons
 from .machine import describe
 from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, Plan
 from .stats import intervals_overlap, wilson_interval
@@ -79,7 +81,8 @@ def render_markdown(plan: Plan, cells: dict, walls: dict[str, float], machine: d
     finished, total = sum(cell in cells for cell in plan.cells()), len(plan.cells())
     if finished < total:
         lines += [f"**Partial**: {finished} of {total} cells evaluated so far.", ""]
-    lines += _main_table(plan, cells) + _ordering(plan, cells) + _sensitivity(plan, cells)
+    lines += _main_table(plan, cells) + _ordering(plan, cells) + render_comparisons(plan, cells)
+    lines += _sensitivity(plan, cells)
     lines += _measures(plan, cells) + _generalization(plan, cells) + _setup(plan, cells, walls, machine)
     return "\n".join(lines) + "\n"
 

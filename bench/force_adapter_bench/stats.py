@@ -1,4 +1,5 @@
-"""Success rates with their Wilson score intervals."""
+"""Success rates with their Wilson score intervals, and the tests that compare two policies' rates
+(paired on shared seeds, or not), through scipy and statsmodels."""
 
 from __future__ import annotations
 
@@ -27,3 +28,49 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
 
 def intervals_overlap(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return a[0] <= b[1] and b[0] <= a[1]
+
+
+def mcnemar_exact(only_a: int, only_b: int) -> float:
+    """McNemar's exact two-sided test of two policies evaluated on the same seeds: the p-value of the
+    split of the discordant episodes (one policy succeeded, the other not) under no difference."""
+    from statsmodels.stats.contingency_tables import mcnemar
+
+    return float(mcnemar([[0, only_a], [only_b, 0]], exact=True).pvalue)  # concordant pairs do not enter
+
+
+def paired_difference_interval(only_a: int, only_b: int, episodes: int) -> tuple[float, float]:
+    """95% interval of rate(a) - rate(b) on shared seeds, conditional on the discordant pairs: the exact
+    (Clopper-Pearson) interval of a's share of them, scaled by their fraction of the episodes."""
+    from scipy.stats import binomtest
+
+    discordant = only_a + only_b
+    if discordant == 0:
+        return 0.0, 0.0
+    share = binomtest(only_a, discordant).proportion_ci(confidence_level=0.95, method="exact")
+    scale = discordant / episodes
+    return (2 * share.low - 1) * scale, (2 * share.high - 1) * scale
+
+
+def fisher_exact(a_successes: int, a_episodes: int, b_successes: int, b_episodes: int) -> float:
+    """Fisher's exact two-sided test of two success counts from different episodes (no pairing)."""
+    from scipy.stats import fisher_exact as fisher
+
+    table = [[a_successes, a_episodes - a_successes], [b_successes, b_episodes - b_successes]]
+    return float(fisher(table).pvalue)
+
+
+def unpaired_difference_interval(
+    a_successes: int, a_episodes: int, b_successes: int, b_episodes: int
+) -> tuple[float, float]:
+    """95% interval of rate(a) - rate(b) for independent samples (Newcombe's hybrid score interval)."""
+    from statsmodels.stats.proportion import confint_proportions_2indep
+
+    low, high = confint_proportions_2indep(a_successes, a_episodes, b_successes, b_episodes, method="newcomb")
+    return float(low), float(high)
+
+
+def holm(p_values: list[float]) -> list[float]:
+    """Holm's step-down adjustment of a family of p-values (their family-wise error rate)."""
+    from statsmodels.stats.multitest import multipletests
+
+    return [float(p) for p in multipletests(p_values, method="holm")[1]] if p_values else []

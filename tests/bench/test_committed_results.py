@@ -1,8 +1,13 @@
-"""The committed benchmark results: the cells the ablations plan takes from the paper plan are the paper's."""
+"""The committed benchmark results: the cells the ablations plan takes from the paper plan are the paper's,
+and every committed report is what its cells and plan render to."""
 
+import json
+import shutil
 from pathlib import Path
 
+import pytest
 from force_adapter_bench.plan import load_plan
+from force_adapter_bench.report import write_report
 
 RESULTS = Path(__file__).parents[2] / "benchmarks" / "results" / "closed_loop"
 
@@ -20,3 +25,13 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
     assert {p.name for p in shared} == expected
     for cell in shared:
         assert cell.read_bytes() == (RESULTS / "paper" / "cells" / cell.name).read_bytes(), cell.name
+
+
+@pytest.mark.parametrize("name", ["paper", "ablations", "hosts_pi05", "hosts_smolvla", "paper_press_pump_fvlmoe"])
+def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
+    committed = RESULTS / name
+    copy = tmp_path / name
+    shutil.copytree(committed, copy, ignore=shutil.ignore_patterns("videos"))
+    write_report(load_plan(name), copy, tmp_path / "no-stages")
+    assert (copy / "report.md").read_text() == (committed / "report.md").read_text()
+    assert json.loads((copy / "results.json").read_text()) == json.loads((committed / "results.json").read_text())

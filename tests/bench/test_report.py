@@ -1,12 +1,10 @@
 """Cell results from lerobot-eval's file and the simulator's metrics file; the report rendered on fixtures."""
 
 import json
-import shutil
-from pathlib import Path
 
 import pytest
 from force_adapter_bench.cells import summarize_eval
-from force_adapter_bench.plan import load_plan, parse_plan
+from force_adapter_bench.plan import parse_plan
 from force_adapter_bench.report import (
     load_cells,
     render_markdown,
@@ -211,13 +209,3 @@ def test_a_report_rendered_again_elsewhere_keeps_what_only_its_earlier_report_kn
         cell("press_pump", "none", "nominal", 1) | {"machine": {**ran, "cpu": "another machine"}}))  # fmt: skip
     mixed = write_report(PLAN, tmp_path, tmp_path / "no-stages").read_text()
     assert "- Machine: another machine, 2 cores, one thread a process; Python 3.12.1 (1 cell); the machine" in mixed
-
-
-@pytest.mark.parametrize("name", ["paper", "ablations", "hosts_pi05", "hosts_smolvla", "paper_press_pump_fvlmoe"])
-def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
-    committed = Path(__file__).parents[2] / "benchmarks" / "results" / "closed_loop" / name
-    copy = tmp_path / name
-    shutil.copytree(committed, copy, ignore=shutil.ignore_patterns("videos"))
-    write_report(load_plan(name), copy, tmp_path / "no-stages")
-    assert (copy / "report.md").read_text() == (committed / "report.md").read_text()
-    assert json.loads((copy / "results.json").read_text()) == json.loads((committed / "results.json").read_text())

@@ -1,0 +1,115 @@
+"""Two policies' success compared: paired on the seeds both met, tested, and corrected for the number
+of primary comparisons.
+
+Every policy of a plan meets the same evaluation seeds, so where both cells keep their per-episode
+outcomes the comparison is paired: McNemar's exact test on the episodes where only one succeeded,
+and the conditional exact interval of the difference. Cells written before outcomes were kept are
+compared unpaired (Fisher's exact test, Newcombe's interval) and marked so. The plan's ``primary``
+pairs on each task's nominal cells are the family that Holm's adjustment covers; the other rows
+(every policy against ``none`` on every condition, and the tasks pooled) are exploratory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+from .plan import NOMINAL, Plan
+from .stats import fisher_exact, holm, mcnemar_exact, paired_difference_interval, unpaired_difference_interval
+
+POOLED = "all tasks"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    policy: str
+    baseline: str
+    task: str  # a task, or POOLED
+    condition: str
+    successes: tuple[int, int]  # (policy, baseline)
+    episodes: tuple[int, int]
+    discordant: tuple[int, int] | None  # episodes only the policy / only the baseline succeeded in; None: unpaired
+    difference: float  # policy's rate minus the baseline's
+    interval: tuple[float, float]  # 95% interval of the difference
+    p_value: float
+    primary: bool = False
+    adjusted_p: float | None = None  # Holm, over the primary comparisons
+
+
+def outcomes(cell: dict[str, Any]) -> dict[int, bool] | None:
+    """seed -> success of a cell's episodes, or None if the cell does not keep them."""
+    episodes = cell.get("per_episode")
+    return {episode["seed"]: bool(episode["success"]) for episode in episodes} if episodes else None
+
+
+def compare(policy: str, baseline: str, task: str, condition: str, a: list[dict], b: list[dict]) -> Comparison:
+    """Compare the pooled cells ``a`` (the policy's) with ``b`` (the baseline's), one cell per task."""
+    k = (sum(c["successes"] for c in a), sum(c["successes"] for c in b))
+    n = (sum(c["episodes"] for c in a), sum(c["episodes"] for c in b))
+    difference = k[0] / n[0] - k[1] / n[1]
+    mine = [outcomes(cell) for cell in a]
+    theirs = [outcomes(cell) for cell in b]
+    paired = all(x is not None and y is not None and x.keys() == y.keys() for x, y in zip(mine, theirs, strict=True))
+    if not paired:
+        return Comparison(policy, baseline, task, condition, k, n, None, difference,
+                          unpaired_difference_interval(k[0], n[0], k[1], n[1]), fisher_exact(k[0], n[0], k[1], n[1]))  # fmt: skip
+    only_a = sum(x[s] and not y[s] for x, y in zip(mine, theirs, strict=True) for s in x)
+    only_b = sum(y[s] and not x[s] for x, y in zip(mine, theirs, strict=True) for s in x)
+    return Comparison(policy, baseline, task, condition, k, n, (only_a, only_b), difference,
+                      paired_difference_interval(only_a, only_b, n[0]), mcnemar_exact(only_a, only_b))  # fmt: skip
+
+
+def comparisons(plan: Plan, cells: dict[tuple[str, str, str], dict]) -> list[Comparison]:
+    """The primary comparisons (Holm-adjusted) first, then the exploratory ones, for the cells there are."""
+    pairs = list(plan.primary)
+    if "none" in plan.fusions:
+        pairs += [(f, "none") for f in plan.fusions if f != "none" and (f, "none") not in pairs]
+    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells)))
+    conditions.sort(key=lambda c: c != NOMINAL)
+    found: list[Comparison] = []
+    for policy, baseline in pairs:
+        for condition in conditions:
+            for task in plan.tasks:
+                a, b = cells.get((task, policy, condition)), cells.get((task, baseline, condition))
+                if a is not None and b is not None:
+                    primary = condition == NOMINAL and (policy, baseline) in plan.primary
+                    found.append(replace(compare(policy, baseline, task, condition, [a], [b]), primary=primary))
+        both = [(cells.get((t, policy, NOMINAL)), cells.get((t, baseline, NOMINAL))) for t in plan.tasks]
+        if len(plan.tasks) > 1 and all(x is not None and y is not None for x, y in both):
+            found.append(compare(policy, baseline, POOLED, NOMINAL, [x for x, _ in both], [y for _, y in both]))
+    adjusted = iter(holm([c.p_value for c in found if c.primary]))
+    found = [replace(c, adjusted_p=next(adjusted)) if c.primary else c for c in found]
+    return sorted(found, key=lambda c: not c.primary)
+
+
+def render(plan: Plan, cells: dict) -> list[str]:
+    """The report's comparisons table; nothing if no two policies share a condition."""
+    rows = comparisons(plan, cells)
+    if not rows:
+        return []
+    family = len([c for c in rows if c.primary])
+    legend = (
+        f"Primary: the plan's `primary` pairs on each task's nominal cells ({family} test{'s' * (family != 1)}, Holm-adjusted p). "
+        "Every other row is exploratory (unadjusted p). Paired rows meet the same seeds: McNemar's exact test "
+        "on the episodes only one policy succeeded in, and the exact interval of the difference given them; "
+        "unpaired rows (cells without per-episode outcomes): Fisher's exact test, Newcombe's interval."
+    )
+    head = ["", "policy vs baseline", "task", "condition", "successes", "only one succeeded", "difference [95%]",
+            "test", "p", "Holm p"]  # fmt: skip
+    lines = ["## Comparisons", "", legend, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for c in rows:
+        only = f"{c.discordant[0]} vs {c.discordant[1]}" if c.discordant else "-"
+        test = "McNemar" if c.discordant else "Fisher (unpaired)"
+        adjusted = f"{c.adjusted_p:.3g}" if c.adjusted_p is not None else ""
+        lines.append(
+            f"| {'primary' if c.primary else 'exploratory'} | {c.policy} vs {c.baseline} | {c.task} | {c.condition} | "
+            f"{c.successes[0]}/{c.episodes[0]} vs {c.successes[1]}/{c.episodes[1]} | {only} | "
+            f"{_points(c.difference)} pts [{_points(c.interval[0])}, {_points(c.interval[1])}] | {test} | "
+            f"{c.p_value:.3g} | {adjusted} |"
+        )
+    return [*lines, ""]
+
+
+def _points(difference: float) -> str:
+    """A difference of rates in percentage points, signed, with no "-0"."""
+    return f"{int(round(100 * difference)):+d}"
