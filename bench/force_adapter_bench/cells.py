@@ -24,14 +24,17 @@ def summarize_eval(eval_info: Path, metrics: Path, seeds: list[int]) -> dict[str
     successes = [bool(s) for task in info["per_task"] for s in task["metrics"]["successes"]]
     if len(successes) != len(seeds):
         raise ValueError(f"{eval_info} has {len(successes)} episodes, expected {len(seeds)}")
-    episodes = read_metrics(metrics)
-    missing = [seed for seed in seeds if seed not in episodes]
-    if missing:
-        raise ValueError(f"{metrics} has no line for seeds {missing}")
-    rows = [episodes[seed] for seed in seeds]
+    rows = _rows(metrics, seeds)
     disagree = [seed for seed, row, ok in zip(seeds, rows, successes) if bool(row["is_success"]) != ok]
     if disagree:
         raise ValueError(f"{metrics} and {eval_info} disagree on the success of seeds {disagree}")
+    return summarize_metrics(metrics, seeds)
+
+
+def summarize_metrics(metrics: Path, seeds: list[int]) -> dict[str, Any]:
+    """A cell's figures from the simulator's metrics file alone (a scripted expert's, say), for ``seeds``."""
+    rows = _rows(metrics, seeds)
+    successes = [bool(row["is_success"]) for row in rows]
     n, k = len(rows), sum(successes)
     low, high = wilson_interval(k, n)
     won = [row for row in rows if row["is_success"]]
@@ -55,6 +58,14 @@ def summarize_eval(eval_info: Path, metrics: Path, seeds: list[int]) -> dict[str
         for seed, row, ok in zip(seeds, rows, successes)
     ]
     return summary
+
+
+def _rows(metrics: Path, seeds: list[int]) -> list[dict[str, Any]]:
+    episodes = read_metrics(metrics)
+    missing = [seed for seed in seeds if seed not in episodes]
+    if missing:
+        raise ValueError(f"{metrics} has no line for seeds {missing}")
+    return [episodes[seed] for seed in seeds]
 
 
 def read_metrics(path: Path) -> dict[int, dict[str, Any]]:

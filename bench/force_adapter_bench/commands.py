@@ -57,6 +57,13 @@ class Layout:
     def cell_result(self, task: str, fusion: str, condition: str) -> Path:
         return self.results / "cells" / f"{folder_name(task)}__{folder_name(fusion)}__{folder_name(condition)}.json"
 
+    def reference_result(self, task: str, expert: str) -> Path:
+        """A scripted expert's result on the evaluation seeds (`REFERENCES`), beside the cells."""
+        return self.results / "references" / f"{folder_name(task)}__{folder_name(expert)}.json"
+
+    def reference_metrics(self, task: str, expert: str) -> Path:
+        return self.output / "references" / f"{folder_name(task)}__{folder_name(expert)}.jsonl"
+
     def stage_record(self, stage: str) -> Path:
         """The marker a finished stage leaves (its wall time), under ``output``."""
         return self.output / "stages" / f"{stage.replace('/', '__')}.json"
@@ -95,6 +102,20 @@ def windows_argv(plan: Plan, layout: Layout, task: str, name: str) -> list[str]:
         str(BIN / "force-adapter-force-windows"), "--input-root", str(layout.dataset(task)),
         "--input-repo-id", f"local/forcesim_{task}", "--output-root", str(layout.windowed_dataset(task, name)),
         "--history", str(history), "--future", str(future),
+    ]  # fmt: skip
+
+
+# The simulator's scripted experts, run on the evaluation seeds as the report's reference rows: the
+# force-guided one the demonstrations come from, and the same expert ignoring its sensor.
+REFERENCES = {"expert": [], "blind_expert": ["--blind"]}
+
+
+def reference_argv(plan: Plan, layout: Layout, task: str, expert: str) -> list[str]:
+    """``forcesim-expert`` on the plan's evaluation seeds (the default variant, the nominal sensor)."""
+    return [
+        str(BIN / "forcesim-expert"), "--task", task, "--seed", str(plan.eval.seed),
+        "--episodes", str(plan.eval.episodes), "--metrics-path", str(layout.reference_metrics(task, expert)),
+        *REFERENCES[expert],
     ]  # fmt: skip
 
 

@@ -6,7 +6,8 @@ outcomes the comparison is paired: McNemar's exact test on the episodes where on
 and the conditional exact interval of the difference. Cells written before outcomes were kept are
 compared unpaired (Fisher's exact test, Newcombe's interval) and marked so. The plan's ``primary``
 pairs on each task's nominal cells are the family that Holm's adjustment covers; the other rows
-(every policy against ``none`` on every condition, and the tasks pooled) are exploratory.
+(every policy against ``none`` on every condition, against the blind scripted expert on the same
+seeds, and the tasks pooled) are exploratory.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from .plan import NOMINAL, Plan
 from .stats import fisher_exact, holm, mcnemar_exact, paired_difference_interval, unpaired_difference_interval
 
 POOLED = "all tasks"
+BLIND_EXPERT = "blind_expert"  # the scripted expert ignoring its sensor, a reference of the report
 
 
 @dataclass(frozen=True)
@@ -59,11 +61,17 @@ def compare(policy: str, baseline: str, task: str, condition: str, a: list[dict]
                       paired_difference_interval(only_a, only_b, n[0]), mcnemar_exact(only_a, only_b))  # fmt: skip
 
 
-def comparisons(plan: Plan, cells: dict[tuple[str, str, str], dict]) -> list[Comparison]:
-    """The primary comparisons (Holm-adjusted) first, then the exploratory ones, for the cells there are."""
+def comparisons(
+    plan: Plan, cells: dict[tuple[str, str, str], dict], references: dict | None = None
+) -> list[Comparison]:
+    """The primary comparisons (Holm-adjusted) first, then the exploratory ones, for the cells there are:
+    each policy against ``none``, and against the blind scripted expert where ``references`` has it."""
     pairs = list(plan.primary)
     if "none" in plan.fusions:
         pairs += [(f, "none") for f in plan.fusions if f != "none" and (f, "none") not in pairs]
+    if any(expert == BLIND_EXPERT for (_, expert, _) in references or {}):
+        pairs += [(f, BLIND_EXPERT) for f in plan.fusions]
+        cells = {**cells, **references}
     conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells)))
     conditions.sort(key=lambda c: c != NOMINAL)
     found: list[Comparison] = []
@@ -82,9 +90,9 @@ def comparisons(plan: Plan, cells: dict[tuple[str, str, str], dict]) -> list[Com
     return sorted(found, key=lambda c: not c.primary)
 
 
-def render(plan: Plan, cells: dict) -> list[str]:
+def render(plan: Plan, cells: dict, references: dict | None = None) -> list[str]:
     """The report's comparisons table; nothing if no two policies share a condition."""
-    rows = comparisons(plan, cells)
+    rows = comparisons(plan, cells, references)
     if not rows:
         return []
     family = len([c for c in rows if c.primary])
@@ -112,4 +120,4 @@ def render(plan: Plan, cells: dict) -> list[str]:
 
 def _points(difference: float) -> str:
     """A difference of rates in percentage points, signed, with no "-0"."""
-    return f"{int(round(100 * difference)):+d}"
+    return f"{round(100 * difference):+d}"

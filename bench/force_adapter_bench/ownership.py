@@ -41,6 +41,8 @@ def stage_definitions(plan: Plan, layout: Layout) -> dict[str, tuple[str, ...]]:
             for condition in plan.conditions(task, name):
                 line = " ".join(commands.eval_argv(plan, layout, task, name, condition, DEFINITION_DEVICE))
                 definitions[f"eval/{task}/{name}/{condition}"] = (*train, line)
+        for expert in commands.REFERENCES:
+            definitions[f"reference/{task}/{expert}"] = (" ".join(commands.reference_argv(plan, layout, task, expert)),)
     return definitions
 
 
@@ -50,6 +52,8 @@ def is_done(layout: Layout, stage: str) -> bool:
     kind, *parts = stage.split("/")
     if kind == "eval":
         return layout.cell_result(*parts).is_file()
+    if kind == "reference":
+        return layout.reference_result(*parts).is_file()
     if kind == "train" and (layout.train_dir(*parts) / "checkpoints").is_dir():
         return True
     return layout.stage_record(stage).is_file()

@@ -6,6 +6,7 @@
                                      a future-force head (its output appears whole or not at all)
     train/<task>/<fusion>            lerobot-train, or lerobot-train --resume=true from its last checkpoint
     eval/<task>/<fusion>/<condition> lerobot-eval, then the cell's result file
+    reference/<task>/<expert>        forcesim-expert on the evaluation seeds, then the reference's result file
 
 Only what an unfinished cell needs is run: a cell whose result file exists is finished (also on
 a fresh machine, where the result files are all that was kept), a training or a recording is
@@ -26,7 +27,7 @@ import numpy as np
 from safetensors import SafetensorError, safe_open
 
 from . import commands
-from .cells import summarize_eval
+from .cells import summarize_eval, summarize_metrics
 from .commands import Layout
 from .machine import describe, stack_versions
 from .plan import FORCE_REPLAY, NOMINAL, Plan
@@ -80,6 +81,12 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
                 work = lambda t=task, f=fusion: _train(plan, layout, runner, device, t, f)
             stages.append(Stage(f"train/{task}/{fusion}", work, needs=needs))
             stages += [stage for stage in mine if stage.name.startswith(f"eval/{task}/{fusion}/")]
+    for task in plan.tasks:  # last: they need no recording or checkpoint, and take a minute each
+        for expert in commands.REFERENCES:
+            work = None
+            if not layout.reference_result(task, expert).is_file():
+                work = lambda t=task, e=expert: _reference(plan, layout, runner, t, e)
+            stages.append(Stage(f"reference/{task}/{expert}", work))
     return stages
 
 
@@ -262,6 +269,25 @@ def _evaluate(
     scratch = path.with_suffix(".tmp")
     scratch.write_text(json.dumps(result, indent=2))
     scratch.replace(path)  # a result file is whole or absent
+
+
+def _reference(plan: Plan, layout: Layout, runner: ProcessRunner, task: str, expert: str) -> None:
+    """A scripted expert on the evaluation seeds: the report's reference row for the task."""
+    stage = f"reference/{task}/{expert}"
+    metrics = layout.reference_metrics(task, expert)
+    metrics.unlink(missing_ok=True)  # an interrupted run's lines: it starts again
+    start = time.perf_counter()
+    runner.run(commands.reference_argv(plan, layout, task, expert), layout.log(stage))
+    seeds = list(range(plan.eval.seed, plan.eval.seed + plan.eval.episodes))
+    result = {
+        "task": task, "expert": expert, "condition": NOMINAL, **summarize_metrics(metrics, seeds),
+        "eval_wall_s": time.perf_counter() - start, "machine": describe(threads=1),
+    }  # fmt: skip
+    path = layout.reference_result(task, expert)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scratch = path.with_suffix(".tmp")
+    scratch.write_text(json.dumps(result, indent=2))
+    scratch.replace(path)  # whole or absent
 
 
 def _keep_video(folder: Path, layout: Layout, stage: str) -> str | None:

@@ -47,6 +47,18 @@ def load_cells(results: Path) -> dict[tuple[str, str, str], dict[str, Any]]:
     return cells
 
 
+REFERENCE_NAMES = {"expert": "the scripted expert (reference)", "blind_expert": "the same expert ignoring its sensor"}
+
+
+def load_references(results: Path) -> dict[tuple[str, str, str], dict[str, Any]]:
+    """(task, expert, "nominal") -> the scripted expert's result on the evaluation seeds."""
+    references = {}
+    for path in sorted((results / "references").glob("*.json")):
+        reference = json.loads(path.read_text())
+        references[reference["task"], reference["expert"], reference["condition"]] = reference
+    return references
+
+
 def rate(cell: dict[str, Any] | None) -> str:
     if cell is None:
         return "-"
@@ -76,19 +88,33 @@ def training_of(cell: dict) -> str | float:
     return cell.get("checkpoint_sha256") or cell["train_wall_s"]
 
 
-def render_markdown(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any]) -> str:
+def render_markdown(
+    plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, Any], references: dict | None = None
+) -> str:
     lines = [f"# force-adapter-bench: plan `{plan.name}`", ""]
     finished, total = sum(cell in cells for cell in plan.cells()), len(plan.cells())
     if finished < total:
         lines += [f"**Partial**: {finished} of {total} cells evaluated so far.", ""]
-    lines += _main_table(plan, cells) + _ordering(plan, cells) + render_comparisons(plan, cells)
+    references = references or {}
+    lines += _main_table(plan, cells, references) + _ordering(plan, cells)
+    lines += render_comparisons(plan, cells, references)
     lines += _sensitivity(plan, cells)
     lines += _measures(plan, cells) + _generalization(plan, cells) + _setup(plan, cells, walls, machine)
     return "\n".join(lines) + "\n"
 
 
-def _main_table(plan: Plan, cells: dict) -> list[str]:
-    """Success per task and policy with the average; then the published rates, if the plan has some."""
+def _average(row: list[dict | None]) -> str:
+    """The pooled rate of a row of cells with its interval, once every cell is there."""
+    if any(c is None for c in row):
+        return "-"
+    k, n = sum(c["successes"] for c in row), sum(c["episodes"] for c in row)
+    low, high = wilson_interval(k, n)
+    return f"{100 * k / n:.1f}% [{100 * low:.0f}-{100 * high:.0f}]"
+
+
+def _main_table(plan: Plan, cells: dict, references: dict) -> list[str]:
+    """Success per task and policy with the average, the scripted experts' on the same seeds; then the
+    published rates, if the plan has some."""
     published = plan.published.success if plan.published else {}
     reported = [t for t in plan.tasks if t in published]
     head = ["policy", *(f"`{t}`" for t in plan.tasks), "average", *(f"published: `{t}`" for t in reported)]
@@ -96,14 +122,13 @@ def _main_table(plan: Plan, cells: dict) -> list[str]:
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for fusion in plan.fusions:
         row = [cells.get((t, fusion, NOMINAL)) for t in plan.tasks]
-        done = [c for c in row if c is not None]
-        average = "-"
-        if len(done) == len(row):
-            k, n = sum(c["successes"] for c in done), sum(c["episodes"] for c in done)
-            low, high = wilson_interval(k, n)
-            average = f"{100 * k / n:.1f}% [{100 * low:.0f}-{100 * high:.0f}]"
+        average = _average(row)
         theirs = [f"{100 * published[t][fusion]:.0f}%" if fusion in published[t] else "-" for t in reported]
         lines.append(f"| {policy_name(plan, fusion)} | " + " | ".join([*map(rate, row), average, *theirs]) + " |")
+    for expert, name in REFERENCE_NAMES.items():
+        row = [references.get((t, expert, NOMINAL)) for t in plan.tasks]
+        if any(row):
+            lines.append(f"| {name} | " + " | ".join([*map(rate, row), _average(row), *("" for _ in reported)]) + " |")
     if reported:
         lines += ["", f"Published: {plan.published.source}. Its set-up is not this benchmark's: compare the "
                   "ordering of the policies, not the rates."]  # fmt: skip
@@ -314,7 +339,7 @@ def write_report(plan: Plan, results: Path, stages: Path) -> Path:
     """Write report.md, results.json and the plots into ``results``; returns the report's path. What only
     an earlier results.json knows (recording and tokenizer times run on another machine, the machine of
     cells that do not name theirs) is kept, so re-rendering committed results changes nothing it knew."""
-    cells = load_cells(results)
+    cells, references = load_cells(results), load_references(results)
     earlier = json.loads((results / "results.json").read_text()) if (results / "results.json").is_file() else {}
     walls = stage_walls(stages, cells, earlier.get("stage_wall_s", {}))
     unrecorded = earlier.get("machine") or describe(threads=1)  # first written by the machine that ran the cells
@@ -323,9 +348,10 @@ def write_report(plan: Plan, results: Path, stages: Path) -> Path:
     (results / "results.json").write_text(json.dumps({
         "plan": plan.name, "machine": unrecorded, "stage_wall_s": walls,
         "cells": [cells[key] for key in sorted(cells)],
+        **({"references": [references[key] for key in sorted(references)]} if references else {}),
     }, indent=2))  # fmt: skip
     path = results / "report.md"
-    text = render_markdown(plan, cells, walls, unrecorded)
+    text = render_markdown(plan, cells, walls, unrecorded, references)
     text += "\n![success](success_rate.png)\n\n![peak force](peak_force.png)\n" if cells else ""
     path.write_text(text)
     return path

@@ -10,7 +10,7 @@ from force_adapter_bench.plan import parse_plan
 PLAN = parse_plan(
     'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\nimage_size = 48\n'
     "[record]\nepisodes = 3\nseed = 7\n[train]\nsteps = 9\nbatch_size = 2\n"
-    "[train.policy]\nvlm_width = 64\nimage_resolution = [48, 48]\n"
+    "[train.policy]\nvlm_width = 64\nimage_resolution = [48, 48]\nvision_patch_size = 8\n"
     "[eval]\nepisodes = 4\nseed = 500\nnoisy_sensor = {force_noise = 0.5}\n"
 )
 LAYOUT = Layout(Path("/o"), Path("/r"))
@@ -36,7 +36,7 @@ def test_training_differs_between_fusions_only_by_the_fusion_flag():
 
 def test_a_variant_trains_with_its_options_on_its_windowed_dataset():
     plan = parse_plan(
-        'name = "t"\ntasks = ["press_pump"]\nfusions = ["fvlmoe", "history"]\n[train.policy]\nchunk_size = 8\n'
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["fvlmoe", "history"]\n[train.policy]\nchunk_size = 8\nn_action_steps = 8\n'
         '[variants.history]\nfusion = "fvlmoe"\nforce_adapter = {force_history = 3, future_force_coef = 0.1}\n'
     )
     f = flags(train_argv(plan, LAYOUT, "press_pump", "history", "cpu"))

@@ -25,8 +25,9 @@ def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
     layout = Layout(tmp_path / "o", tmp_path / "r")
     runner = ProcessRunner({})
     stages = build_stages(PLAN, layout, runner, "cpu")
-    assert len(to_run(stages)) == 2 + 1 + 4 + len(PLAN.cells())
+    assert len(to_run(stages)) == 2 + 1 + 4 + len(PLAN.cells()) + 2 * 2  # two scripted experts a task
     names = [s.name for s in stages]
+    assert names[-4:] == [f"reference/{t}/{e}" for t in PLAN.tasks for e in ("expert", "blind_expert")]
     for stage in stages:  # dependency order
         assert all(names.index(n) < names.index(stage.name) for n in stage.needs)
     # a policy's cells, nominal first, are preferred to the task's next training
@@ -276,3 +277,30 @@ def test_a_training_resumes_from_its_newest_intact_checkpoint(tmp_path, monkeypa
         pipeline.intact_checkpoint(layout.train_dir("press_pump", "none"))
         == last.parent / "000006" / "pretrained_model"
     )
+
+
+def test_a_reference_stage_keeps_the_experts_outcomes_on_the_evaluation_seeds(tmp_path):
+    from force_adapter_bench import pipeline
+
+    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[eval]\nepisodes = 3\n')
+    layout = Layout(tmp_path / "o", tmp_path / "r")
+
+    class ExpertRunner:
+        def run(self, argv, log):
+            self.argv = argv
+            path = layout.reference_metrics("press_pump", "blind_expert")
+            rows = [{"seed": 100_000 + i, "is_success": i != 1, "unstable": False, "time_s": 4.0, "peak_force": 9.0 + i,
+                     "mean_contact_force": 3.0, "max_stroke_fraction": 1.0} for i in range(3)]  # fmt: skip
+            path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+
+    layout.reference_metrics("press_pump", "blind_expert").parent.mkdir(parents=True)
+    layout.reference_metrics("press_pump", "blind_expert").write_text("an interrupted run's line\n")
+    runner = ExpertRunner()
+    pipeline._reference(plan, layout, runner, "press_pump", "blind_expert")
+    assert runner.argv[1:] == ["--task", "press_pump", "--seed", "100000", "--episodes", "3", "--metrics-path",
+                               str(layout.reference_metrics("press_pump", "blind_expert")), "--blind"]  # fmt: skip
+    result = json.loads(layout.reference_result("press_pump", "blind_expert").read_text())
+    assert result["successes"] == 2 and result["episodes"] == 3 and result["expert"] == "blind_expert"
+    assert [e["success"] for e in result["per_episode"]] == [True, False, True] and result["max_peak_force"] == 11.0
+    stages = build_stages(plan, layout, ProcessRunner({}), "cpu")
+    assert [s.name for s in stages if s.name.startswith("reference/") and s.has_work] == ["reference/press_pump/expert"]

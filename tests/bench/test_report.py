@@ -209,3 +209,22 @@ def test_a_report_rendered_again_elsewhere_keeps_what_only_its_earlier_report_kn
         cell("press_pump", "none", "nominal", 1) | {"machine": {**ran, "cpu": "another machine"}}))  # fmt: skip
     mixed = write_report(PLAN, tmp_path, tmp_path / "no-stages").read_text()
     assert "- Machine: another machine, 2 cores, one thread a process; Python 3.12.1 (1 cell); the machine" in mixed
+
+
+def test_the_scripted_experts_are_reference_rows_and_a_baseline_on_the_same_seeds(tmp_path):
+    seeds = range(100, 104)
+    per_episode = lambda won: [{"seed": s, "success": s in won, "peak_force": 1.0} for s in seeds]  # noqa: E731
+    cells = [cell("press_pump", "none", "nominal", 1, per_episode=per_episode({100})),
+             cell("press_pump", "fvlmoe", "nominal", 3, per_episode=per_episode({100, 101, 102}))]  # fmt: skip
+    for c in cells:
+        (tmp_path / "cells").mkdir(exist_ok=True)
+        (tmp_path / "cells" / f"{c['task']}__{c['fusion']}__nominal.json").write_text(json.dumps(c))
+    (tmp_path / "references").mkdir()
+    for expert, won in (("expert", {100, 101, 102, 103}), ("blind_expert", {101})):
+        reference = cell("press_pump", "x", "nominal", len(won), per_episode=per_episode(won)) | {"expert": expert}
+        (tmp_path / "references" / f"press_pump__{expert}.json").write_text(json.dumps(reference))
+    report = write_report(PLAN, tmp_path, tmp_path / "no-stages").read_text()
+    assert "| the scripted expert (reference) | 100% [51-100] | 100.0% [51-100] |" in report
+    assert "| the same expert ignoring its sensor | 25% [5-70] | 25.0% [5-70] |" in report
+    assert "| exploratory | fvlmoe vs blind_expert | press_pump | nominal | 3/4 vs 1/4 | 2 vs 0 |" in report
+    assert len(json.loads((tmp_path / "results.json").read_text())["references"]) == 2
