@@ -40,11 +40,8 @@ MEASURES = {
 
 
 def load_cells(results: Path) -> dict[tuple[str, str, str], dict[str, Any]]:
-    cells = {}
-    for path in sorted((results / "cells").glob("*.json")):
-        cell = json.loads(path.read_text())
-        cells[cell["task"], cell["fusion"], cell["condition"]] = cell
-    return cells
+    """(task, fusion, condition) -> the cell's result file."""
+    return _load_results(results / "cells", "fusion")
 
 
 REFERENCE_NAMES = {"expert": "the scripted expert (reference)", "blind_expert": "the same expert ignoring its sensor"}
@@ -52,11 +49,15 @@ REFERENCE_NAMES = {"expert": "the scripted expert (reference)", "blind_expert": 
 
 def load_references(results: Path) -> dict[tuple[str, str, str], dict[str, Any]]:
     """(task, expert, "nominal") -> the scripted expert's result on the evaluation seeds."""
-    references = {}
-    for path in sorted((results / "references").glob("*.json")):
-        reference = json.loads(path.read_text())
-        references[reference["task"], reference["expert"], reference["condition"]] = reference
-    return references
+    return _load_results(results / "references", "expert")
+
+
+def _load_results(folder: Path, who: str) -> dict[tuple[str, str, str], dict[str, Any]]:
+    found = {}
+    for path in sorted(folder.glob("*.json")):
+        result = json.loads(path.read_text())
+        found[result["task"], result[who], result["condition"]] = result
+    return found
 
 
 def rate(cell: dict[str, Any] | None) -> str:
