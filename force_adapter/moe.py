@@ -2,8 +2,10 @@
 
 Shapes: ``t`` tokens, ``d`` model width, ``e`` experts, ``k`` experts per token.
 
-Each token is computed only by the experts it is routed to (no dense compute of all experts)
-and no token is dropped, so a token's output never depends on the other tokens in the batch:
+Each token is computed only by the experts it is routed to (no dense compute of all experts; under
+``torch.compile`` every expert runs on every token, weighted by a zero gate where not chosen, so that
+no shape depends on the routing) and no token is dropped, so a token's output never depends on the
+other tokens in the batch:
     y(x) = sum_{i in TopK(x)} g_i(x) * E_i(x),   g = softmax(router(x))  (not renormalized).
 """
 
@@ -17,7 +19,9 @@ from torch import Tensor, nn
 
 
 class RouterStats(NamedTuple):
-    """Routing of the valid tokens, for analysis (detached)."""
+    """Routing of the valid tokens, for analysis (detached). Under ``torch.compile`` the rows are every
+    token's (the valid ones' would be a shape that depends on the data); ``tokens_per_expert`` always
+    counts the valid tokens only."""
 
     expert_index: Tensor  # [t, k] chosen experts
     expert_prob: Tensor  # [t, k] their router probabilities
@@ -77,12 +81,16 @@ class SparseMoE(nn.Module):
         probs = logits.softmax(dim=-1)
         gate, index = probs.topk(self.top_k, dim=-1)  # [t, k]
 
-        output = self._dispatch(x, gate.to(x.dtype), index)
+        dispatch = self._dense_dispatch if torch.compiler.is_compiling() else self._dispatch
+        output = dispatch(x, gate.to(x.dtype), index)
         if valid is None:
             valid = torch.ones(x.shape[0], dtype=torch.bool, device=x.device)
-        lb_loss, z_loss = self._aux_losses(logits[valid], probs[valid], index[valid])
-        counts = torch.bincount(index[valid].flatten(), minlength=self.num_experts)
-        stats = RouterStats(index[valid].detach(), gate[valid].detach(), probs[valid].detach(), counts)
+        lb_loss, z_loss = self._aux_losses(logits, probs, index, valid)
+        counts = (F.one_hot(index, self.num_experts) * valid[:, None, None]).sum(dim=(0, 1))  # [e]
+        if torch.compiler.is_compiling():  # every row: the valid ones' would be a shape that depends on the data
+            stats = RouterStats(index.detach(), gate.detach(), probs.detach(), counts)
+        else:
+            stats = RouterStats(index[valid].detach(), gate[valid].detach(), probs[valid].detach(), counts)
         return MoEOutput(output, lb_loss, z_loss, stats)
 
     def _dispatch(self, x: Tensor, gate: Tensor, index: Tensor) -> Tensor:
@@ -106,16 +114,29 @@ class SparseMoE(nn.Module):
             start += count
         return output
 
-    def _aux_losses(self, logits: Tensor, probs: Tensor, index: Tensor) -> tuple[Tensor, Tensor]:
+    def _dense_dispatch(self, x: Tensor, gate: Tensor, index: Tensor) -> Tensor:
+        """`_dispatch`'s result with shapes that do not depend on the routing, for ``torch.compile``: every
+        expert on every token, weighted by its gate (zero where not chosen): `_dispatch`'s output up to float
+        rounding (an expert's matmul sees all tokens, not its own). It costs ``e / k`` times the experts'
+        FLOPs (FVLMoE's are ~1% of a host's), where `_dispatch`'s per-expert token counts would make a
+        compiled graph specialize on the routing and recompile for each new split of the tokens."""
+        weights = torch.zeros(x.shape[0], self.num_experts, dtype=gate.dtype, device=x.device)
+        weights = weights.scatter_add(1, index, gate)  # [t, e]
+        return sum(weights[:, e, None] * expert(x) for e, expert in enumerate(self.experts))
+
+    def _aux_losses(self, logits: Tensor, probs: Tensor, index: Tensor, valid: Tensor) -> tuple[Tensor, Tensor]:
+        """Switch's load-balancing and ST-MoE's z losses over the ``valid`` [t] tokens, as masked means
+        (static shapes, so they compile into the graph); zero if no token is valid."""
+        weight = valid.to(probs.dtype)  # [t]
+        count = weight.sum().clamp_min(1.0)
         zero = logits.new_zeros(())
-        if logits.shape[0] == 0:
-            return zero, zero
         lb_loss = zero
         if self.load_balance_coef > 0:
-            routed = F.one_hot(index, self.num_experts).float().sum(dim=1)  # [t, e]
-            fraction = routed.mean(dim=0) / self.top_k
-            lb_loss = self.load_balance_coef * self.num_experts * (fraction * probs.mean(dim=0)).sum()
+            routed = F.one_hot(index, self.num_experts).to(probs.dtype).sum(dim=1)  # [t, e]
+            fraction = (routed * weight[:, None]).sum(dim=0) / count / self.top_k
+            mean_probs = (probs * weight[:, None]).sum(dim=0) / count
+            lb_loss = self.load_balance_coef * self.num_experts * (fraction * mean_probs).sum()
         z_loss = zero
         if self.router_z_loss_coef > 0:
-            z_loss = self.router_z_loss_coef * torch.logsumexp(logits, dim=-1).square().mean()
+            z_loss = self.router_z_loss_coef * (torch.logsumexp(logits, dim=-1).square() * weight).sum() / count
         return lb_loss, z_loss
