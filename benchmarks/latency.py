@@ -134,8 +134,7 @@ def measure(args: argparse.Namespace, wrapped: bool, compiled: bool) -> dict:
         result["train_step_ms"] = median_ms(train_step, args.device, 1, args.repeats)[0]
     if args.device == "cuda":
         result["peak_memory_gb"] = torch.cuda.max_memory_allocated() / 2**30
-    del policy
-    return result
+    return result  # the policy goes with this frame, before the next variant is built
 
 
 def main() -> None:
