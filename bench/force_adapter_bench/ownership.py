@@ -67,7 +67,12 @@ def check_folders(layout: Layout, plan: Plan) -> None:
         stored = folder / PLAN_FILE
         if not stored.is_file():
             continue
-        before = parse_plan(stored.read_text())
+        try:
+            before = parse_plan(stored.read_text())
+        except ValueError as error:
+            raise ValueError(
+                f"the plan stored in {stored}, which made this folder's results, does not load: {error}"
+            ) from None
         if before.name != plan.name:
             raise ValueError(
                 f"{folder} holds the results of a different plan, {before.name!r} ({stored}); use another folder"

@@ -106,3 +106,9 @@ def test_a_folder_in_use_by_a_run_or_by_a_stage_it_left_running_is_refused(tmp_p
     stage.join()
     with exclusive_use(folder):  # free again
         pass
+
+
+def test_a_stored_plan_that_no_longer_loads_is_named(layout):
+    (layout.output / "plan.toml").write_text(PLAN.source + "colour = 1\n")  # a key [eval] does not have
+    with pytest.raises(ValueError, match=r"the plan stored in .*plan.toml, which made this folder's results, does not"):
+        check_folders(layout, PLAN)
