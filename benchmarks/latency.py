@@ -25,19 +25,17 @@ import time
 from collections.abc import Callable
 
 import torch
+from cost import features, make_batch  # this folder's script: the full-size inputs it measures too
 from force_adapter_bench.machine import cpu_model, stack_versions
 
 from force_adapter import ForceAdapterConfig, wrap_policy
 
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16}
-STATE_DIM = ACTION_DIM = 7
-FULL_PROMPT = 48
 
 
 def full_policy(host: str, device: str, dtype: torch.dtype, compiled: bool, mode: str):
-    """A full-size host policy with random weights on ``device``, and a batch for it."""
-    from lerobot.configs.types import FeatureType, PolicyFeature
-
+    """A full-size host policy with random weights on ``device``, and a batch for it (`cost.py`'s
+    cameras, state and prompt)."""
     if host == "pi0":
         from lerobot.policies.pi0.configuration_pi0 import PI0Config as Config
         from lerobot.policies.pi0.modeling_pi0 import PI0Policy as Policy
@@ -48,23 +46,13 @@ def full_policy(host: str, device: str, dtype: torch.dtype, compiled: bool, mode
         from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig as Config
         from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy as Policy
     image = 512 if host == "smolvla" else 224
-    cameras = {f"observation.images.cam{i}": PolicyFeature(FeatureType.VISUAL, (3, image, image)) for i in range(3)}
     config = Config(
-        device=device, dtype=dtype, compile_model=compiled, compile_mode=mode,
-        input_features=cameras | {"observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,))},
-        output_features={"action": PolicyFeature(FeatureType.ACTION, (ACTION_DIM,))},
-    )  # fmt: skip
+        device=device, dtype=dtype, compile_model=compiled, compile_mode=mode, **features(cameras=3, image=image)
+    )
     torch.manual_seed(0)
     with torch.device(device):
         policy = Policy(config)
-    length = config.tokenizer_max_length if host == "pi05" else FULL_PROMPT
-    batch = {key: torch.rand(1, 3, image, image) for key in cameras} | {
-        "observation.state": torch.randn(1, STATE_DIM),
-        "observation.language.tokens": torch.randint(0, 1000, (1, length)),
-        "observation.language.attention_mask": torch.ones(1, length, dtype=torch.bool),
-        "action": torch.randn(1, config.chunk_size, ACTION_DIM),
-    }
-    return policy, batch
+    return policy, make_batch(config, image)
 
 
 def tiny_policy(host: str, device: str, dtype: torch.dtype, compiled: bool, mode: str):

@@ -81,13 +81,13 @@ class SparseMoE(nn.Module):
         probs = logits.softmax(dim=-1)
         gate, index = probs.topk(self.top_k, dim=-1)  # [t, k]
 
-        dispatch = self._dense_dispatch if torch.compiler.is_compiling() else self._dispatch
-        output = dispatch(x, gate.to(x.dtype), index)
+        compiling = torch.compiler.is_compiling()
+        output = (self._dense_dispatch if compiling else self._dispatch)(x, gate.to(x.dtype), index)
         if valid is None:
             valid = torch.ones(x.shape[0], dtype=torch.bool, device=x.device)
         lb_loss, z_loss = self._aux_losses(logits, probs, index, valid)
         counts = (F.one_hot(index, self.num_experts) * valid[:, None, None]).sum(dim=(0, 1))  # [e]
-        if torch.compiler.is_compiling():  # every row: the valid ones' would be a shape that depends on the data
+        if compiling:  # every row: the valid ones' would be a shape that depends on the data
             stats = RouterStats(index.detach(), gate.detach(), probs.detach(), counts)
         else:
             stats = RouterStats(index[valid].detach(), gate[valid].detach(), probs[valid].detach(), counts)

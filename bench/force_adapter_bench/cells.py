@@ -28,12 +28,16 @@ def summarize_eval(eval_info: Path, metrics: Path, seeds: list[int]) -> dict[str
     disagree = [seed for seed, row, ok in zip(seeds, rows, successes) if bool(row["is_success"]) != ok]
     if disagree:
         raise ValueError(f"{metrics} and {eval_info} disagree on the success of seeds {disagree}")
-    return summarize_metrics(metrics, seeds)
+    return _summary(rows, seeds)
 
 
 def summarize_metrics(metrics: Path, seeds: list[int]) -> dict[str, Any]:
     """A cell's figures from the simulator's metrics file alone (a scripted expert's, say), for ``seeds``."""
-    rows = _rows(metrics, seeds)
+    return _summary(_rows(metrics, seeds), seeds)
+
+
+def _summary(rows: list[dict[str, Any]], seeds: list[int]) -> dict[str, Any]:
+    """The figures of the episodes ``rows`` (the metrics lines of ``seeds``, in order)."""
     successes = [bool(row["is_success"]) for row in rows]
     n, k = len(rows), sum(successes)
     low, high = wilson_interval(k, n)

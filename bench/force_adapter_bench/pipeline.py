@@ -264,11 +264,7 @@ def _evaluate(
         "machine": describe(threads=1), "train_machine": train.get("machine"),
         "video": _keep_video(folder, layout, stage),
     }  # fmt: skip
-    path = layout.cell_result(task, fusion, condition)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    scratch = path.with_suffix(".tmp")
-    scratch.write_text(json.dumps(result, indent=2))
-    scratch.replace(path)  # a result file is whole or absent
+    _write_whole(layout.cell_result(task, fusion, condition), result)
 
 
 def _reference(plan: Plan, layout: Layout, runner: ProcessRunner, task: str, expert: str) -> None:
@@ -283,11 +279,15 @@ def _reference(plan: Plan, layout: Layout, runner: ProcessRunner, task: str, exp
         "task": task, "expert": expert, "condition": NOMINAL, **summarize_metrics(metrics, seeds),
         "eval_wall_s": time.perf_counter() - start, "machine": describe(threads=1),
     }  # fmt: skip
-    path = layout.reference_result(task, expert)
+    _write_whole(layout.reference_result(task, expert), result)
+
+
+def _write_whole(path: Path, result: dict[str, Any]) -> None:
+    """Write a result file that is whole or absent (a scratch file renamed into place)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     scratch = path.with_suffix(".tmp")
     scratch.write_text(json.dumps(result, indent=2))
-    scratch.replace(path)  # whole or absent
+    scratch.replace(path)
 
 
 def _keep_video(folder: Path, layout: Layout, stage: str) -> str | None:
