@@ -46,7 +46,7 @@ from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig, Sized
 from torch.utils.flop_counter import FlopCounterMode
 
 from force_adapter import ForceAdapterConfig, FVLMoE, unwrap_policy, wrap_policy
-from force_adapter.config import FORCE_TOKEN_FUSIONS
+from force_adapter.fusions import fusions_where
 from force_adapter.moe import MoEOutput, SparseMoE
 
 STATE_DIM = ACTION_DIM = 7
@@ -248,7 +248,7 @@ def full_size(host: Host) -> dict:
 
 # The other adapters, as ForceAdapterConfig options (state_concat: the same FLOPs as the base, as the
 # padded state is as wide).
-VARIANTS = {fusion: {"fusion": fusion} for fusion in FORCE_TOKEN_FUSIONS} | {
+VARIANTS = {fusion: {"fusion": fusion} for fusion in fusions_where(lambda f: f.adds_token)} | {
     "fvlmoe_history_4": {"force_history": 4},
     "fvlmoe_future_force": {"future_force_coef": 0.1},
 }

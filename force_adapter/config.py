@@ -13,12 +13,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
+from .fusions import FUSIONS, Fusion, FusionName, fusions_where
+
 HistoryTokens = Literal["each", "summary"]
-Fusion = Literal["fvlmoe", "state_concat", "none", "linear_before_vlm", "moe_before_vlm", "concat_after_vlm"]
 Injection = Literal["suffix_embeddings", "expert_output"]
 
-FUSIONS: tuple[str, ...] = get_args(Fusion)
-FORCE_TOKEN_FUSIONS = ("linear_before_vlm", "moe_before_vlm", "concat_after_vlm")  # the paper's ablations
 INJECTIONS: tuple[str, ...] = get_args(Injection)
 HISTORY_TOKENS: tuple[str, ...] = get_args(HistoryTokens)
 
@@ -52,16 +51,13 @@ class ForceAdapterConfig:
 
     force_key: str = field(default="observation.force", metadata={"help": "Batch key of the [B, force_dim] wrench."})
     force_dim: int = field(default=6, metadata={"help": "Size of the force reading (Fx, Fy, Fz, Tx, Ty, Tz)."})
-    fusion: Fusion = field(
+    fusion: FusionName = field(
         default="fvlmoe",
         metadata={
-            "help": "'fvlmoe' (ForceVLA), 'state_concat' (the paper's 'pi0 w/ F' baseline: force appended to the "
-            "state), 'none' (the base policy, force ignored: the 'pi0 w/o F' baseline), or one of the paper's "
-            "ablations (Table 2): 'linear_before_vlm' (a linearly projected force token appended to the VLM's "
-            "prefix and processed by the VLM), 'moe_before_vlm' (that token passed through a sparse MoE first), "
-            "'concat_after_vlm' (the projected token joins the action expert's input after the VLM, no FVLMoE). "
-            "An added token takes attention from the others even when it is zero, so a fresh wrap of an "
-            "ablation does not equal its base."
+            "help": "How the force reaches the policy: "
+            + ", ".join(f"'{f.name}' ({f.summary})" for f in FUSIONS.values())
+            + ". An added token takes attention from the others even when it is zero, so a fresh wrap of a "
+            "force-token fusion does not equal its base."
         },
     )
     injection: Injection = field(
@@ -119,7 +115,7 @@ class ForceAdapterConfig:
     )
 
     def __post_init__(self) -> None:
-        _check_choice("fusion", self.fusion, FUSIONS)
+        _check_choice("fusion", self.fusion, tuple(FUSIONS))
         _check_choice("injection", self.injection, INJECTIONS)
         _check_choice("force_history_tokens", self.force_history_tokens, HISTORY_TOKENS)
         if not isinstance(self.force_key, str) or not self.force_key:
@@ -147,8 +143,11 @@ class ForceAdapterConfig:
             ("force_history", self.force_history > 1),
             ("future_force_coef", self.future_force_coef > 0),
         ):
-            if used and self.fusion != "fvlmoe":
-                raise ConfigError(f"{name} is an option of FVLMoE (fusion='fvlmoe'), got fusion={self.fusion!r}")
+            if used and not self.fusion_spec.has_fvlmoe:
+                raise ConfigError(
+                    f"{name} is an option of FVLMoE (fusion in {list(fusions_where(lambda f: f.has_fvlmoe))}), "
+                    f"got fusion={self.fusion!r}"
+                )
         if self.router_jitter >= 1:
             raise ConfigError(f"router_jitter must be < 1 (noise is U(1-eps, 1+eps)), got {self.router_jitter}")
         if self.vlm_width is not None and self.head_dim is None and self.vlm_width % self.num_heads:
@@ -158,34 +157,9 @@ class ForceAdapterConfig:
             )
 
     @property
-    def reads_force(self) -> bool:
-        """Whether the policy reads the force at all (every fusion but ``none``)."""
-        return self.fusion != "none"
-
-    @property
-    def uses_force_token(self) -> bool:
-        """Whether the force enters as one token (the ablations) rather than through FVLMoE or the state."""
-        return self.fusion in FORCE_TOKEN_FUSIONS
-
-    @property
-    def model_reads_force(self) -> bool:
-        """Whether the policy's inner model takes the force (FVLMoE or a force token), not its state."""
-        return self.fusion == "fvlmoe" or self.uses_force_token
-
-    @property
-    def token_before_vlm(self) -> bool:
-        """Whether the force token joins the VLM's prefix (``*_before_vlm``), not the expert's suffix."""
-        return self.fusion in ("linear_before_vlm", "moe_before_vlm")
-
-    @property
-    def has_router(self) -> bool:
-        """Whether the adapter routes through a sparse MoE (FVLMoE's, or the MoE force token's)."""
-        return self.fusion in ("fvlmoe", "moe_before_vlm")
-
-    @property
-    def fresh_equals_base(self) -> bool:
-        """Whether a freshly wrapped policy (zero-initialized output) acts exactly as its base."""
-        return not self.uses_force_token
+    def fusion_spec(self) -> Fusion:
+        """The fusion's declarations (`force_adapter.fusions`): what it builds and where the force enters."""
+        return FUSIONS[self.fusion]
 
     @property
     def force_history_key(self) -> str:

@@ -10,12 +10,14 @@ Shapes: ``b`` batch, ``f`` force size, ``w`` the token's width (the VLM's before
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from torch import Tensor, nn
 
-from .config import ForceAdapterConfig
 from .moe import RouterStats, SparseMoE
+
+if TYPE_CHECKING:  # the config module imports this one, through the fusion table
+    from .config import ForceAdapterConfig
 
 
 class ForceTokenOutput(NamedTuple):
@@ -33,16 +35,17 @@ class ForceToken(nn.Module):
         super().__init__()
         if not config.is_resolved:
             raise ValueError("ForceToken needs a resolved config (vlm_width, expert_width); call config.resolve")
-        if not config.uses_force_token:
+        fusion = config.fusion_spec
+        if not fusion.adds_token:
             raise ValueError(f"ForceToken is for the force-token fusions, got fusion={config.fusion!r}")
-        width = config.expert_width if config.fusion == "concat_after_vlm" else config.vlm_width
+        width = config.expert_width if fusion.enters == "suffix_token" else config.vlm_width
         self.config = config
         self.proj = nn.Linear(config.force_dim, width)
         if config.zero_init_output:  # the token starts at zero (its presence still changes attention)
             nn.init.zeros_(self.proj.weight)
             nn.init.zeros_(self.proj.bias)
         self.moe_norm = self.moe = None
-        if config.has_router:
+        if fusion.routes:
             self.moe_norm = nn.LayerNorm(width)
             self.moe = SparseMoE(
                 width,

@@ -28,14 +28,16 @@ come from all n + 1 tokens. The result equals running the block over the whole s
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import torch
 from torch import Tensor, nn
 
 from .attention import MaskedAttention
-from .config import ForceAdapterConfig
 from .moe import RouterStats, SparseMoE
+
+if TYPE_CHECKING:  # the config module imports this one, through the fusion table
+    from .config import ForceAdapterConfig
 
 
 class FVLMoEOutput(NamedTuple):

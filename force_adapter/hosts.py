@@ -27,13 +27,16 @@ class PolicyHost(Protocol):
         """Whether this host knows how to wrap ``policy``."""
 
     def spec(self, policy: nn.Module) -> HostSpec:
-        """Widths, chunk size and state sizes of ``policy``."""
+        """The widths and chunk size of ``policy``."""
+
+    def supported_fusions(self, policy: nn.Module) -> tuple[str, ...]:
+        """The fusions ``policy`` can take (names in `force_adapter.fusions.FUSIONS`); `attach` refuses others."""
 
     def is_wrapped(self, policy: nn.Module) -> bool:
         """Whether ``policy`` currently carries a force adapter."""
 
     def attach(self, policy: nn.Module, adapter: nn.Module | None, config: ForceAdapterConfig) -> None:
-        """Make ``policy`` force-aware in place, with ``adapter`` (None unless fusion is fvlmoe)."""
+        """Make ``policy`` force-aware in place, with ``adapter`` (None when the model takes no force)."""
 
     def detach(self, policy: nn.Module) -> None:
         """Undo `attach` in place."""
@@ -56,7 +59,7 @@ def register_host(host: PolicyHost) -> None:
     """Register ``host`` under ``host.name`` (a later registration under the same name replaces it)."""
     if not isinstance(host, PolicyHost):
         raise TypeError(
-            f"{host!r} does not implement PolicyHost (name, supports, spec, is_wrapped, attach, detach, "
+            f"{host!r} does not implement PolicyHost (name, supports, spec, supported_fusions, is_wrapped, attach, detach, "
             "adapter_config, full_training_modules, default_lora_targets)"
         )
     _HOSTS[host.name] = host

@@ -22,6 +22,7 @@ from torch import Tensor, nn
 
 from .config import ForceAdapterConfig, HostSpec
 from .force_input import get_force
+from .fusions import fusions_where
 
 ADAPTER_ATTR = "force_adapter"
 
@@ -72,7 +73,7 @@ def _force_aware(base: type) -> type:
 
 
 class ToyHost:
-    """`PolicyHost` for `ToyPolicy` (fusion ``fvlmoe`` only)."""
+    """`PolicyHost` for `ToyPolicy` (FVLMoE's fusion only)."""
 
     name = "toy"
 
@@ -82,12 +83,17 @@ class ToyHost:
     def spec(self, policy: ToyPolicy) -> HostSpec:
         return HostSpec(policy.vlm.out_features, policy.expert.in_features, policy.horizon)
 
+    def supported_fusions(self, policy: ToyPolicy) -> tuple[str, ...]:
+        return fusions_where(lambda fusion: fusion.has_fvlmoe)
+
     def is_wrapped(self, policy: ToyPolicy) -> bool:
         return isinstance(policy, ForceAwareToyPolicy)
 
     def attach(self, policy: ToyPolicy, adapter: nn.Module | None, config: ForceAdapterConfig) -> None:
-        if config.fusion != "fvlmoe":
-            raise ValueError(f"the toy host supports fusion='fvlmoe' only, got {config.fusion!r}")
+        if config.fusion not in self.supported_fusions(policy):
+            raise ValueError(
+                f"the toy host supports fusion in {list(self.supported_fusions(policy))}, got {config.fusion!r}"
+            )
         policy.add_module(ADAPTER_ATTR, adapter)
         policy.force_adapter_config = config
         policy.__class__ = _force_aware(type(policy))

@@ -7,8 +7,6 @@ from typing import TypeVar
 from torch import nn
 
 from .config import ForceAdapterConfig
-from .force_token import ForceToken
-from .fvlmoe import FVLMoE
 from .hosts import PolicyHost, find_host
 
 P = TypeVar("P", bound=nn.Module)
@@ -39,13 +37,9 @@ def attach_adapter(host: PolicyHost, policy: P, config: ForceAdapterConfig) -> P
 
 
 def build_adapter(config: ForceAdapterConfig) -> nn.Module | None:
-    """The module a fusion attaches to the model: FVLMoE, a force token, or None (``state_concat``:
-    the policy's own state takes the force; ``none``: ignored)."""
-    if config.fusion == "fvlmoe":
-        return FVLMoE(config)
-    if config.uses_force_token:
-        return ForceToken(config)
-    return None
+    """The module the fusion attaches to the model (FVLMoE, a force token), or None when the model
+    takes no force (it enters through the state, or nowhere)."""
+    return config.fusion_spec.build(config)
 
 
 def unwrap_policy(policy: P) -> P:

@@ -120,7 +120,9 @@ def print_summary(plan, layout: Layout, report: Path) -> None:
     if (layout.results / "success_rate.png").is_file():
         print(f"plot:   {layout.results / 'success_rate.png'}")
     videos = sorted(
-        (c["condition"] != "nominal", c["fusion"] != "fvlmoe", c["video"]) for c in cells.values() if c.get("video")
+        (c["condition"] != "nominal", not plan.has_fvlmoe(c["fusion"]), c["video"])
+        for c in cells.values()
+        if c.get("video")
     )
     if videos:
         print(f"video:  {layout.results / videos[0][-1]}")

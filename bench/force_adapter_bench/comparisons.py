@@ -67,8 +67,8 @@ def comparisons(
     """The primary comparisons (Holm-adjusted) first, then the exploratory ones, for the cells there are:
     each policy against ``none``, and against the blind scripted expert where ``references`` has it."""
     pairs = list(plan.primary)
-    if "none" in plan.fusions:
-        pairs += [(f, "none") for f in plan.fusions if f != "none" and (f, "none") not in pairs]
+    for baseline in (f for f in plan.fusions if not plan.reads_force(f)):
+        pairs += [(f, baseline) for f in plan.fusions if f != baseline and (f, baseline) not in pairs]
     if any(expert == BLIND_EXPERT for (_, expert, _) in references or {}):
         pairs += [(f, BLIND_EXPERT) for f in plan.fusions]
         cells = {**cells, **references}

@@ -24,9 +24,8 @@ from lerobot_env_forcesim.sensor import SensorModel
 from lerobot_env_forcesim.tasks import TASKS
 
 from force_adapter import ConfigError, ForceAdapterConfig
-from force_adapter.config import FUSIONS
+from force_adapter.fusions import FUSIONS
 
-READS_FORCE = tuple(f for f in FUSIONS if f != "none")
 NOMINAL, FORCE_ZERO, FORCE_REPLAY, NOISY_SENSOR = "nominal", "force_zero", "force_replay", "noisy_sensor"
 VARIANT_PREFIX = "variant_"
 
@@ -100,6 +99,14 @@ class Plan:
         """The ``--policy.force_adapter.fusion`` of a compared policy (a fusion, or a variant's)."""
         return self.variants[name].fusion if name in self.variants else name
 
+    def reads_force(self, name: str) -> bool:
+        """Whether a compared policy reads the force (its fusion's declaration)."""
+        return FUSIONS[self.fusion_of(name)].reads_force
+
+    def has_fvlmoe(self, name: str) -> bool:
+        """Whether a compared policy runs FVLMoE, the paper's method."""
+        return FUSIONS[self.fusion_of(name)].has_fvlmoe
+
     def adapter_options(self, name: str) -> dict[str, Any]:
         """Every ``--policy.force_adapter.<name>`` of a compared policy, its fusion included."""
         extra = self.variants[name].force_adapter if name in self.variants else {}
@@ -114,7 +121,7 @@ class Plan:
     def conditions(self, task: str, fusion: str) -> list[str]:
         """The evaluation conditions of one trained policy."""
         conditions = [NOMINAL]
-        if self.eval.sensitivity and self.fusion_of(fusion) in READS_FORCE:
+        if self.eval.sensitivity and self.reads_force(fusion):
             conditions += [FORCE_ZERO, FORCE_REPLAY]
         if self.eval.generalization:
             conditions += [VARIANT_PREFIX + v for v in TASKS[task].variants() if v != "default"]

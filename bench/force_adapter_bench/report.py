@@ -13,24 +13,23 @@ import json
 from pathlib import Path
 from typing import Any
 
+from force_adapter.fusions import FUSIONS
+
 from .comparisons import render as render_comparisons
 from .machine import describe
 from .plan import FORCE_REPLAY, FORCE_ZERO, NOMINAL, Plan
 from .stats import intervals_overlap, wilson_interval
 
-FUSION_NAMES = {
-    "none": "{base} (no force)", "state_concat": "{base} + force in state", "fvlmoe": "{base} + FVLMoE (ForceVLA)",
-    "linear_before_vlm": "force token before the VLM", "moe_before_vlm": "MoE force token before the VLM",
-    "concat_after_vlm": "force token after the VLM (no FVLMoE)",
-    "fvlmoe_history": "FVLMoE + force history", "fvlmoe_future_force": "FVLMoE + future-force prediction",
-}  # fmt: skip
+VARIANT_NAMES = {"fvlmoe_history": "FVLMoE + force history", "fvlmoe_future_force": "FVLMoE + future-force prediction"}
 BASE_NAMES = {"pi0_force": "pi0", "pi05_force": "pi05", "smolvla_force": "SmolVLA"}
 
 
 def policy_name(plan: Plan, fusion: str) -> str:
     """A compared policy's row label, naming the plan's base policy (pi0, pi05, SmolVLA)."""
     base = BASE_NAMES.get(plan.policy_type, plan.policy_type)
-    return FUSION_NAMES[fusion].format(base=base) if fusion in FUSION_NAMES else fusion
+    if fusion in FUSIONS:
+        return FUSIONS[fusion].label.format(base=base)
+    return VARIANT_NAMES.get(fusion, fusion)
 
 
 MEASURES = {
@@ -136,10 +135,22 @@ def _main_table(plan: Plan, cells: dict, references: dict) -> list[str]:
     return [*lines, ""]
 
 
+def _headline_pair(plan: Plan) -> tuple[str, str] | None:
+    """The (method, baseline) the claim is about: the plan's first primary comparison, else its FVLMoE
+    policy against its policy without force."""
+    if plan.primary:
+        return plan.primary[0]
+    method = next((f for f in plan.fusions if plan.has_fvlmoe(f)), None)
+    baseline = next((f for f in plan.fusions if not plan.reads_force(f)), None)
+    return None if method is None or baseline is None else (method, baseline)
+
+
 def _ordering(plan: Plan, cells: dict) -> list[str]:
-    """Per task: is fvlmoe > state_concat > none, and do fvlmoe's and none's intervals separate?"""
-    if not {"fvlmoe", "none"} <= set(plan.fusions):
+    """Per task: the policies ranked by success, and whether the headline pair's intervals separate."""
+    pair = _headline_pair(plan)
+    if pair is None:
         return []
+    method, baseline = pair
     lines = ["## The claim, per task", ""]
     for task in plan.tasks:
         c = {f: cells.get((task, f, NOMINAL)) for f in plan.fusions}
@@ -147,12 +158,13 @@ def _ordering(plan: Plan, cells: dict) -> list[str]:
             lines.append(f"- `{task}`: not finished")
             continue
         order = sorted(plan.fusions, key=lambda f: -c[f]["success_rate"])
-        separated = not intervals_overlap(tuple(c["fvlmoe"]["wilson95"]), tuple(c["none"]["wilson95"]))
+        separated = not intervals_overlap(tuple(c[method]["wilson95"]), tuple(c[baseline]["wilson95"]))
         ranking = f"{order[0]} ({100 * c[order[0]]['success_rate']:.0f}%)"
         for better, fusion in zip(order, order[1:]):
             tie = c[better]["successes"] == c[fusion]["successes"] and c[better]["episodes"] == c[fusion]["episodes"]
             ranking += f" {'=' if tie else '>'} {fusion} ({100 * c[fusion]['success_rate']:.0f}%)"
-        lines.append(f"- `{task}`: {ranking}; fvlmoe and none intervals {'do not overlap' if separated else 'overlap'}")
+        overlap = "do not overlap" if separated else "overlap"
+        lines.append(f"- `{task}`: {ranking}; {method} and {baseline} intervals {overlap}")
     return [*lines, ""]
 
 

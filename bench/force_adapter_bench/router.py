@@ -113,7 +113,7 @@ def collect(checkpoint: Path, task: str, episodes: int, seed: int, device: str =
     policy_cfg = PreTrainedConfig.from_pretrained(checkpoint)
     policy_cfg.pretrained_path, policy_cfg.device = str(checkpoint), device
     adapter = getattr(policy_cfg, "force_adapter", None)
-    if adapter is None or adapter.fusion != "fvlmoe":
+    if adapter is None or not adapter.fusion_spec.has_fvlmoe:
         raise ValueError(f"{checkpoint} is not an fvlmoe policy (fusion: {getattr(adapter, 'fusion', None)}); "
                          "only FVLMoE has a router")  # fmt: skip
     image_size = next(f.shape[-1] for f in policy_cfg.input_features.values() if len(f.shape) == 3)
@@ -147,7 +147,7 @@ class _RoutingRecorder:
         self._step, self._last = 0, None
 
     def __call__(self, policy) -> None:
-        out = policy.model.last_adapter_output
+        out = policy.adapter_output()
         if out is not self._last:  # a new action chunk: FVLMoE ran again
             router = out.router
             self.routings.append(Routing(self._step, router.expert_index[:, 0].cpu().numpy(),

@@ -16,7 +16,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from force_adapter import ForceAdapterConfig, ForceToken, FVLMoE, find_host, register_host, unwrap_policy, wrap_policy
-from force_adapter.config import FORCE_TOKEN_FUSIONS
+from force_adapter.fusions import fusions_where
 from force_adapter.lora import apply_lora, load_lora, merge_lora, save_lora
 from force_adapter.testing import HostCase, ToyHost, toy_case
 
@@ -172,13 +172,15 @@ def test_every_real_host_has_checkpoints():
     assert {"lerobot_pi0", "lerobot_pi05", "lerobot_smolvla"} <= set(CHECKPOINT_CASES)
 
 
-@pytest.mark.parametrize("fusion", FORCE_TOKEN_FUSIONS)
+@pytest.mark.parametrize("fusion", fusions_where(lambda f: f.adds_token))
 @pytest.mark.parametrize("name", CHECKPOINT_CASES)  # the real hosts (the toy host takes fvlmoe only)
 def test_an_ablations_force_token_is_read_once_per_chunk_trained_and_saved(name, fusion, tmp_path):
     case = CASES[name]()
     batch = case.make_batch()
     fresh = wrap_policy(case.make_policy(0), ForceAdapterConfig(fusion=fusion))
-    assert not fresh.force_adapter_config.fresh_equals_base  # as documented: the added token takes attention
+    assert (
+        not fresh.force_adapter_config.fusion_spec.fresh_equals_base
+    )  # as documented: the added token takes attention
     assert not torch.equal(case.actions(fresh, batch), case.actions(case.make_policy(0), batch))
     policy = wrap_policy(case.make_policy(0), ForceAdapterConfig(fusion=fusion, zero_init_output=False, num_experts=2))
     token = policy.model.force_adapter

@@ -18,6 +18,8 @@ def test_an_object_that_is_not_a_host_is_refused_listing_the_protocol():
         def supports(self, policy):
             return True
 
-    with pytest.raises(TypeError, match=r"does not implement PolicyHost \(name, supports, spec, is_wrapped, attach"):
+    with pytest.raises(
+        TypeError, match=r"does not implement PolicyHost \(name, supports, spec, supported_fusions, is_wrapped, attach"
+    ):
         register_host(Half())
     assert "half" not in registered_hosts()

@@ -54,7 +54,7 @@ def test_bad_requests_are_refused_with_what_to_do():
         TypeError, match=r"unsupported policy class torch.nn.modules.linear.Linear; registered hosts: \["
     ):
         wrap_policy(nn.Linear(2, 2))
-    with pytest.raises(ValueError, match="the toy host supports fusion='fvlmoe' only, got 'none'"):
+    with pytest.raises(ValueError, match=r"the toy host supports fusion in \['fvlmoe'\], got 'none'"):
         wrap_policy(toy(), ForceAdapterConfig(fusion="none"))
     batch = toy_batch()
     del batch["observation.force"]

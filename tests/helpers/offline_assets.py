@@ -21,7 +21,7 @@ from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAConfig, Sized
 from tokenizers import Tokenizer, models, pre_tokenizers
 from transformers import PreTrainedTokenizerFast
 
-from force_adapter_lerobot.paligemma_backbone import TINY_SIZES as PALIGEMMA_TINY
+from force_adapter_lerobot.paligemma.backbone import TINY_SIZES as PALIGEMMA_TINY
 
 # The tokenizers the hosts' processors ask for, with the model type of the config.json beside them.
 TOKENIZER_REPOS = {"google/paligemma-3b-pt-224": "paligemma", "HuggingFaceTB/SmolVLM2-500M-Video-Instruct": "smolvlm"}

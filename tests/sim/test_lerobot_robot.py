@@ -34,7 +34,7 @@ def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, 
     from lerobot.configs.dataset import DatasetRecordConfig
     from lerobot.scripts.lerobot_record import RecordConfig, record
 
-    from force_adapter_lerobot.convert_force_dataset import split_force
+    from force_adapter_lerobot.tools.split_force import split_force
 
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
     arm = ForceSimRobotConfig(

@@ -1,9 +1,9 @@
 """force-adapter's shared LeRobot layer: what every force-aware LeRobot host is built on.
 
-Written once for all hosts and free of any one policy's internals: strict checkpoint loading
-(`weights`), the training RNG (`training_rng`), the force's processor step and statistics check
-(`processor`), the config fields (`configuration`), the force-aware mixins (`force_aware`), the
-host skeleton (`host`), the registered types' behaviour (`registered`), the dataset converter,
-the offline tokenizer builder and the async policy server. `paligemma_split_pass` and
-`paligemma_backbone` serve the two hosts on LeRobot's PaliGemma backbone (pi0, pi05).
+Written once for all hosts: the flow-matching template of a force-aware model
+(`force_aware_model`) with the fusions' seams (`seams`), the policy mixin that reads the force
+(`force_aware_policy`), the host skeleton (`host`), the registered types' behaviour (`registered`),
+the config fields (`configuration`), the force's processor steps (`processor`), strict checkpoint
+loading (`weights`) and the training RNG (`training_rng`). `paligemma/` serves the two hosts on
+LeRobot's PaliGemma backbone (pi0, pi05); `tools/` holds the command-line tools.
 """

@@ -80,7 +80,7 @@ class ForceConfigMixin:
         names = {f.name for f in fields(cls) if f.init} & {f.name for f in fields(base) if f.init}
         values = {name: getattr(base, name) for name in names} | cls.model_sizes(policy.model)
         values["input_features"] = dict(base.input_features)
-        if adapter.reads_force:
+        if adapter.fusion_spec.reads_force:
             force = PolicyFeature(type=FeatureType.ENV, shape=(adapter.force_dim,))
             values["input_features"].setdefault(adapter.force_key, force)
         mode = base.normalization_mapping.get(FeatureType.ENV.value, NormalizationMode.MEAN_STD)
@@ -103,7 +103,7 @@ class ForceConfigMixin:
         super().validate_features()
         key, dim = self.force_key, self.force_adapter.force_dim
         feature = self.input_features.get(key)
-        if feature is None and not self.force_adapter.reads_force:
+        if feature is None and not self.force_adapter.fusion_spec.reads_force:
             return
         if feature is None:
             raise ValueError(

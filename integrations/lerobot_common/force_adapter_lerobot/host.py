@@ -16,9 +16,11 @@ from torch import nn
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
 from force_adapter.force_history import ForceHistory
+from force_adapter.fusions import FUSIONS
 
 from .compiled import compiled_again
-from .force_aware import ADAPTER_ATTR, ForceAwareModel, ForceAwarePolicy
+from .force_aware_model import ADAPTER_ATTR, ForceAwareModel, ForceChannel
+from .force_aware_policy import ForceAwarePolicy
 from .training_rng import RNG_ATTR
 
 
@@ -41,7 +43,7 @@ class LeRobotHost:
     model_mixin: ClassVar[type[ForceAwareModel]]
     attention_targets: ClassVar[str]  # LoRA default: a regex of both transformers' attention projections
     projections: ClassVar[tuple[str, ...]]  # LoRA default: the model's own projections (``model.<name>``)
-    state_concat_modules: ClassVar[tuple[str, ...]] = ()  # trained in full with fusion state_concat
+    state_concat_modules: ClassVar[tuple[str, ...]] = ()  # trained in full when the force enters the state
 
     def supports(self, policy: nn.Module) -> bool:
         return isinstance(policy, self.policy_class)
@@ -49,16 +51,23 @@ class LeRobotHost:
     def spec(self, policy: nn.Module) -> HostSpec:
         raise NotImplementedError
 
+    def supported_fusions(self, policy: nn.Module) -> tuple[str, ...]:
+        """Every fusion: the template and its seams serve each place the force can enter."""
+        return tuple(FUSIONS)
+
     def check_fusion(self, policy: nn.Module, config: ForceAdapterConfig) -> None:
-        """Raise `ConfigError` if ``policy`` cannot take ``config.fusion``. By default ``state_concat``
-        needs room for the force in the padded state the model projects (``max_state_dim``)."""
-        if config.fusion != "state_concat":
+        """Raise `ConfigError` if ``policy`` cannot take ``config.fusion`` as sized. By default a force
+        entering the state needs room in the padded state the model projects (``max_state_dim``)."""
+        supported = self.supported_fusions(policy)
+        if config.fusion not in supported:
+            raise refuse_fusion(self.name, config.fusion, f"it takes {list(supported)}")
+        if config.fusion_spec.enters != "state":
             return
         state = policy.config.input_features.get(OBS_STATE)
         state_dim = state.shape[0] if state is not None else policy.config.max_state_dim
         if state_dim + config.force_dim > policy.config.max_state_dim:
             raise refuse_fusion(
-                self.name, "state_concat",
+                self.name, config.fusion,
                 f"it needs state_dim + force_dim <= max_state_dim, got {state_dim} + {config.force_dim} > "
                 f"{policy.config.max_state_dim}",
             )  # fmt: skip
@@ -82,6 +91,7 @@ class LeRobotHost:
             parameter = next(model.parameters())
             model.add_module(ADAPTER_ATTR, adapter.to(parameter.device))
             model.force_adapter_config = config
+            model.force_channel = ForceChannel()
             with compiled_again(model, policy.config):
                 model.__class__ = force_aware_class(type(model), self.model_mixin)
             self.prepare_model(model)
@@ -95,8 +105,8 @@ class LeRobotHost:
 
     def full_training_modules(self, policy: nn.Module) -> list[str]:
         config = policy.force_adapter_config
-        names = [f"model.{ADAPTER_ATTR}"] if config.model_reads_force else []
-        if config.fusion == "state_concat":
+        names = [f"model.{ADAPTER_ATTR}"] if config.fusion_spec.model_reads_force else []
+        if config.fusion_spec.enters == "state":
             names = list(self.state_concat_modules)  # their new input columns (the force) start at init
         if hasattr(policy, RNG_ATTR):  # a registered type: its buffers must be saved for exact resumes
             names.append(RNG_ATTR)
@@ -111,8 +121,7 @@ class LeRobotHost:
         model = policy.model
         if isinstance(model, self.model_mixin):
             delattr(model, ADAPTER_ATTR)
-            for attribute in ("force_adapter_config", "last_adapter_output", "_force"):
-                model.__dict__.pop(attribute, None)
+            del model.force_adapter_config, model.force_channel
             with compiled_again(model, policy.config):
                 model.__class__ = model.force_base_class
         del policy.force_adapter_config

@@ -158,13 +158,13 @@ def force_shape_step(config: Any, dataset_stats: dict[str, dict[str, Any]] | Non
     `ForceShapeProcessorStep` its pipeline runs right after the batching step."""
     config.validate_features()
     adapter = config.force_adapter
-    if dataset_stats is not None and adapter.reads_force:
+    if dataset_stats is not None and adapter.fusion_spec.reads_force:
         check_force_stats(dataset_stats, adapter.force_key, config.force_normalization, adapter.force_dim)
     state = config.robot_state_feature
     steps = config.observation_delta_indices
     return ForceShapeProcessorStep(
         key=adapter.force_key, dim=adapter.force_dim, state_dim=state.shape[0] if state else None,
-        time_steps=len(steps) if steps is not None else None, required=adapter.reads_force,
+        time_steps=len(steps) if steps is not None else None, required=adapter.fusion_spec.reads_force,
     )  # fmt: skip
 
 

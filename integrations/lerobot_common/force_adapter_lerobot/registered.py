@@ -21,10 +21,10 @@ from torch import Tensor
 from force_adapter.lora import with_adapter_trained, with_required
 from force_adapter.wrap import attach_adapter
 
-from .force_aware import ADAPTER_ATTR
+from .force_aware_model import ADAPTER_ATTR
 from .host import LeRobotHost
 from .training_rng import RNG_ATTR, TrainingRNG
-from .weights import checkpoint_file, load_config, load_strict, read_json, read_weights
+from .weights import checkpoint_file, load_config, load_force_checkpoint, read_json, read_weights
 
 logger = logging.getLogger(__name__)
 
@@ -67,7 +67,7 @@ class RegisteredForcePolicy:
         (the base checkpoint's statistics would be replaced by the dataset's anyway).
         """
         source = str(pretrained_name_or_path)
-        weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
+        checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if it is absent
         config = config or load_config(source, **kwargs)
         if not isinstance(config, cls.config_class):
             raise TypeError(
@@ -75,16 +75,16 @@ class RegisteredForcePolicy:
                 f"--policy.type={cls.name} --policy.pretrained_path=<checkpoint> "
                 f"(or pass config={cls.config_class.__name__}(...))"
             )
+        optional = (f"model.{ADAPTER_ATTR}.", f"{RNG_ATTR}.")  # a base checkpoint: a fresh adapter and RNG
         policy = cls(config)
-        state = policy.base_state_dict(weights)
-        load_strict(policy, state, source, optional_prefixes=(f"model.{ADAPTER_ATTR}.", f"{RNG_ATTR}."))
+        load_force_checkpoint(source, policy, config.device, policy.base_state_dict, optional, **kwargs)
         policy.loaded_from = source
         if _checkpoint_type(source, kwargs) != cls.name and config.pretrained_path is not None:
             # lerobot-train would next reuse the base checkpoint's saved processors, which know
             # nothing of the force (no force step; pi05's prompt without it): have it build ours.
             logger.info(f"{cls.name} from a {cls.base_type} checkpoint: its processors are built for {cls.name}")
             config.pretrained_path = None
-        return policy.to(config.device).eval()
+        return policy
 
     @classmethod
     def from_pretrained_with_processors(cls, pretrained_name_or_path: str | Path, **kwargs):

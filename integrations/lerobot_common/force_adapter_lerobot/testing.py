@@ -14,7 +14,7 @@ from torch import Tensor, nn
 
 from force_adapter.testing import HostCase
 
-from .force_aware import ForceAwarePolicy
+from .force_aware_policy import ForceAwarePolicy
 
 CHUNK, STATE, ACTION, PROMPT = 6, 5, 4, 10
 CAMERAS = ("observation.images.front", "observation.images.wrist")

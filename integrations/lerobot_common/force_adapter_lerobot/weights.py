@@ -9,10 +9,11 @@ the base policy's (it has none of them): then the adapter keeps its fresh initia
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 from huggingface_hub import hf_hub_download
-from huggingface_hub.constants import CONFIG_NAME
+from huggingface_hub.constants import CONFIG_NAME, SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from safetensors import SafetensorError
 from safetensors.torch import load_file
@@ -115,6 +116,22 @@ def load_strict(
             f"{missing[:5]}, {len(unexpected)} unexpected keys {unexpected[:5]} (no weight was loaded)"
         )
     policy.load_state_dict(state, strict=False)
+
+
+def load_force_checkpoint(
+    source: str,
+    policy: nn.Module,
+    device: str,
+    state_dict: Callable[[Path], dict[str, Tensor]] = read_weights,
+    optional_prefixes: tuple[str, ...] = (),
+    **kwargs,
+) -> nn.Module:
+    """The one loading path of a force-aware checkpoint: ``source``'s ``model.safetensors`` (read by
+    ``state_dict``, which maps a base policy's key names) loaded strictly into the built ``policy``,
+    which is returned on ``device`` in eval mode. ``kwargs``: the hub's download options."""
+    weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)
+    load_strict(policy, state_dict(weights), source, optional_prefixes)
+    return policy.to(device).eval()
 
 
 def _aliased(policy: nn.Module, present: set[str]) -> set[str]:

@@ -13,7 +13,7 @@ from lerobot.configs import PreTrainedConfig
 from torch import nn
 
 from force_adapter_lerobot.configuration import ForceConfigMixin
-from force_adapter_lerobot.paligemma_backbone import model_sizes
+from force_adapter_lerobot.paligemma.backbone import model_sizes
 
 from .sized_pi0 import SizedPI0Config
 

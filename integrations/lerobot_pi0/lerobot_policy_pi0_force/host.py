@@ -7,8 +7,8 @@ from torch import nn
 
 from force_adapter import HostSpec
 from force_adapter_lerobot.host import LeRobotHost
-from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION, paligemma_spec
-from force_adapter_lerobot.paligemma_split_pass import use_eager_attention
+from force_adapter_lerobot.paligemma.backbone import GEMMA_ATTENTION, paligemma_spec
+from force_adapter_lerobot.paligemma.split_pass import use_eager_attention
 
 from .force_aware import ForceAwarePI0Model, ForceAwarePI0Policy
 

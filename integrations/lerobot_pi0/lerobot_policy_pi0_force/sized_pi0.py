@@ -14,7 +14,7 @@ from lerobot.policies.pi0.configuration_pi0 import PI0Config
 from lerobot.policies.pi0.modeling_pi0 import PaliGemmaWithExpertModel, PI0Policy, PI0Pytorch
 from torch import nn
 
-from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone, finish_model
+from force_adapter_lerobot.paligemma.backbone import PaliGemmaSizes, build_backbone, finish_model
 from force_adapter_lerobot.sized import SizedPolicyMixin
 
 

@@ -16,7 +16,7 @@ from torch import nn
 
 from force_adapter import ConfigError
 from force_adapter_lerobot.configuration import ForceConfigMixin
-from force_adapter_lerobot.paligemma_backbone import model_sizes
+from force_adapter_lerobot.paligemma.backbone import model_sizes
 
 from .sized_pi05 import SizedPI05Config
 

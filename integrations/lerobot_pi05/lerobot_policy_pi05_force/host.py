@@ -6,9 +6,10 @@ from lerobot.policies.pi05.modeling_pi05 import PI05Policy, PI05Pytorch
 from torch import nn
 
 from force_adapter import ForceAdapterConfig, HostSpec
+from force_adapter.fusions import FUSIONS
 from force_adapter_lerobot.host import LeRobotHost, refuse_fusion
-from force_adapter_lerobot.paligemma_backbone import GEMMA_ATTENTION, paligemma_spec
-from force_adapter_lerobot.paligemma_split_pass import use_eager_attention
+from force_adapter_lerobot.paligemma.backbone import GEMMA_ATTENTION, paligemma_spec
+from force_adapter_lerobot.paligemma.split_pass import use_eager_attention
 
 from .configuration_pi05_force import PI05ForceConfig, refuse_memory
 from .force_aware import ForceAwarePI05Model, ForceAwarePI05Policy
@@ -33,12 +34,18 @@ class PI05Host(LeRobotHost):
     def check_policy(self, policy: PI05Policy) -> None:
         refuse_memory(policy.config)
 
+    def supported_fusions(self, policy: PI05Policy) -> tuple[str, ...]:
+        """A force entering the state only on ``pi05_force``: pi05's state exists only as prompt text that
+        its processor writes, and ``pi05_force``'s processors are what writes the force beside it."""
+        fusions = super().supported_fusions(policy)
+        if isinstance(policy.config, PI05ForceConfig):
+            return fusions
+        return tuple(name for name in fusions if FUSIONS[name].enters != "state")
+
     def check_fusion(self, policy: PI05Policy, config: ForceAdapterConfig) -> None:
-        """``state_concat`` only on ``pi05_force``: pi05's state exists only as prompt text that its
-        processor writes, and ``pi05_force``'s processors are what writes the force beside it."""
-        if config.fusion == "state_concat" and not isinstance(policy.config, PI05ForceConfig):
+        if config.fusion not in self.supported_fusions(policy):
             raise refuse_fusion(
-                "lerobot_pi05", "state_concat",
+                self.name, config.fusion,
                 "pi05 reads its state only as prompt text written by its processor, so the force can join it only "
                 "there; use the pi05_force type (--policy.type=pi05_force, PI05ForcePolicy), whose processors "
                 "digitize the normalized force into the prompt beside the state",

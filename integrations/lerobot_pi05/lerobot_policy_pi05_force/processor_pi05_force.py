@@ -40,7 +40,7 @@ def make_pi05_force_pre_post_processors(
     force, steps = force_processor_steps(config, dataset_stats)
     relative, absolute = relative_action_steps(config)
     into_state = (
-        [ForceIntoStateProcessorStep(config.force_key)] if config.force_adapter.fusion == "state_concat" else []
+        [ForceIntoStateProcessorStep(config.force_key)] if config.force_adapter.fusion_spec.enters == "state" else []
     )
     return make_policy_processor_pipelines(
         input_steps=[steps.rename_observations, steps.add_batch_dim, force, relative, steps.normalize, *into_state,

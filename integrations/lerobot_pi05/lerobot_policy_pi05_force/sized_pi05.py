@@ -15,7 +15,7 @@ from lerobot.policies.pi05.modeling_pi05 import PaliGemmaWithExpertModel, PI05Po
 from torch import nn
 
 from force_adapter import ConfigError
-from force_adapter_lerobot.paligemma_backbone import PaliGemmaSizes, build_backbone, finish_model
+from force_adapter_lerobot.paligemma.backbone import PaliGemmaSizes, build_backbone, finish_model
 from force_adapter_lerobot.sized import SizedPolicyMixin
 
 

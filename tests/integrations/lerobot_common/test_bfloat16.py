@@ -18,7 +18,7 @@ from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
 from lerobot_policy_smolvla_force.testing import tiny_config as smolvla_config
 
 from force_adapter import ForceAdapterConfig, wrap_policy
-from force_adapter_lerobot.force_aware import ForceAwarePolicy
+from force_adapter_lerobot.force_aware_policy import ForceAwarePolicy
 from force_adapter_lerobot.testing import tiny_batch
 
 HOSTS = {

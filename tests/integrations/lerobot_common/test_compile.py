@@ -6,7 +6,6 @@ generation on the CPU (that is `benchmarks/latency.py`'s job)."""
 
 import contextlib
 import functools
-import sys
 
 import pytest
 import torch
@@ -42,8 +41,7 @@ def sample(policy, batch):
 @pytest.mark.parametrize("host", sorted(HOSTS))
 def test_the_prefix_and_suffix_passes_trace_without_a_graph_break(host, monkeypatch):
     policy = wrapped(host)
-    model = policy.model
-    module = sys.modules[type(model)._velocity.__module__]  # the host's force_aware module
+    model_class = type(policy.model)
     calls = {}
 
     def recorded(name, function):
@@ -54,12 +52,12 @@ def test_the_prefix_and_suffix_passes_trace_without_a_graph_break(host, monkeypa
 
         return record
 
-    monkeypatch.setattr(module, "run_prefix", recorded("prefix", module.run_prefix))
-    velocity = type(model)._velocity
-    monkeypatch.setattr(type(model), "_velocity", recorded("suffix", velocity))
+    run_prefix, velocity = model_class._run_prefix, model_class._velocity
+    monkeypatch.setattr(model_class, "_run_prefix", recorded("prefix", run_prefix))
+    monkeypatch.setattr(model_class, "_velocity", recorded("suffix", velocity))
     sample(policy, tiny_batch())
     with torch.no_grad():
-        for name, function in (("prefix", module.run_prefix.__wrapped__), ("suffix", velocity)):
+        for name, function in (("prefix", run_prefix), ("suffix", velocity)):
             args, kwargs = calls[name]
             explanation = torch._dynamo.explain(function)(*args, **kwargs)
             assert explanation.graph_break_count == 0, (name, [str(b.reason)[:200] for b in explanation.break_reasons])
@@ -84,7 +82,7 @@ def breaks_in_a_chunk(policy) -> set[str]:
     args, kwargs = calls[0]
     with contextlib.ExitStack() as stack:
         if hasattr(model, "force_input"):  # the force the policy hands its model for the call
-            stack.enter_context(model.force_input(policy._force(tiny_batch())))
+            stack.enter_context(model.force_input(policy._read_force(tiny_batch())))
         explanation = torch._dynamo.explain(sample_actions.__get__(model))(*args, **kwargs)
     return {f"{b.user_stack[-1].filename}:{b.user_stack[-1].lineno}" for b in explanation.break_reasons}
 

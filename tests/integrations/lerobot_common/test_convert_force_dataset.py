@@ -7,7 +7,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from offline_assets import folder_digest, make_state_wrench_dataset
 
-from force_adapter_lerobot.convert_force_dataset import main, split_force
+from force_adapter_lerobot.tools.split_force import main, split_force
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from offline_assets import FRAMES, folder_digest, make_force_dataset
 
-from force_adapter_lerobot.force_windows import main
+from force_adapter_lerobot.tools.force_windows import main
 
 
 @pytest.fixture(scope="module")

@@ -55,7 +55,7 @@ def test_the_future_force_loss_is_weighted_into_the_loss_and_logged(case):
     future = torch.randn(batch["observation.force"].shape[0], horizon, 6)
     torch.manual_seed(1)
     loss, info = policy.forward({**batch, "observation.force_future": future})
-    predicted = policy.model.last_adapter_output.future_force
+    predicted = policy.adapter_output().future_force
     expected = (predicted - future).pow(2).mean()
     assert info["force_adapter/future_force_loss"] == pytest.approx(expected.item(), rel=1e-5)
     assert loss.item() == pytest.approx(info["action_loss"] + 0.5 * expected.item(), rel=1e-5)

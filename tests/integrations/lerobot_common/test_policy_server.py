@@ -18,7 +18,7 @@ from lerobot_robot_ft import AXES
 from sim_policy import assert_each_force_given_was_sensed, record_forces, save_sim_policy
 
 from force_adapter import ConfigError
-from force_adapter_lerobot.policy_server import ForcePolicyServerConfig, is_loopback
+from force_adapter_lerobot.tools.policy_server import ForcePolicyServerConfig, is_loopback
 
 SEMANTICS = "forcesim-delta-pose-wrench-v1"
 IMAGE = 56  # the sim policy's camera size: LeRobot serves only the checkpoint's image size

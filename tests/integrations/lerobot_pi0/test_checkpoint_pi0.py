@@ -16,7 +16,7 @@ from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
 from safetensors.torch import load_file, save_file
 
 from force_adapter import ForceAdapterConfig, wrap_policy
-from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS
+from force_adapter_lerobot.paligemma.backbone import SIZE_FIELDS
 
 
 @pytest.mark.parametrize("fusion", ["fvlmoe", "state_concat"])

@@ -7,7 +7,7 @@ from lerobot.policies.pi0.modeling_pi0 import PI0Pytorch
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Config, SizedPI0Pytorch
 
 from force_adapter import ConfigError
-from force_adapter_lerobot.paligemma_backbone import SIZE_FIELDS, model_sizes
+from force_adapter_lerobot.paligemma.backbone import SIZE_FIELDS, model_sizes
 
 
 def test_default_sizes_reproduce_the_full_pi0_state_dict():

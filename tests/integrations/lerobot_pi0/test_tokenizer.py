@@ -15,7 +15,7 @@ from test_processor_pi0_force import STATS
 from transformers import AutoTokenizer
 
 from force_adapter import ConfigError
-from force_adapter_lerobot.tokenizer import build_tokenizer, main
+from force_adapter_lerobot.tools.tokenizer import build_tokenizer, main
 
 BIN = Path(sys.executable).parent
 

@@ -61,7 +61,7 @@ def test_gradients_reach_the_adapter_and_the_vlm_through_the_cache(make_policy, 
         if ".experts." in name:
             continue  # an expert gets gradient only if a token was routed to it; checked below
         assert param.grad is not None and param.grad.abs().sum() > 0, name
-    used = policy.model.last_adapter_output.router.tokens_per_expert.nonzero().flatten().tolist()
+    used = policy.adapter_output().router.tokens_per_expert.nonzero().flatten().tolist()
     assert used
     for i in used:
         assert adapter(policy).moe.experts[i].fc1.weight.grad.abs().sum() > 0
@@ -96,7 +96,7 @@ def test_suffix_embeddings_injection_adds_guidance_to_the_action_tokens(make_pol
     _capture_input(wrapped.model.paligemma_with_expert.gemma_expert.model.layers[0].input_layernorm, seen_wrapped)
     seeded(lambda: base.forward(batch))
     seeded(lambda: wrapped.forward(batch))
-    guidance = wrapped.model.last_adapter_output.guidance
+    guidance = wrapped.adapter_output().guidance
     delta = seen_wrapped[0] - seen_base[0]  # [b, 1 + H, D]
     assert delta[:, 0].abs().max().item() == 0.0  # the state token is untouched
     torch.testing.assert_close(delta[:, 1:], guidance, rtol=1e-5, atol=1e-6)
@@ -111,7 +111,7 @@ def test_expert_output_injection_adds_guidance_before_the_action_projection(make
     _capture_input(wrapped.model.action_out_proj, seen_wrapped)
     seeded(lambda: base.forward(batch))
     seeded(lambda: wrapped.forward(batch))
-    guidance = wrapped.model.last_adapter_output.guidance
+    guidance = wrapped.adapter_output().guidance
     torch.testing.assert_close(seen_wrapped[0] - seen_base[0], guidance, rtol=1e-5, atol=1e-6)
 
 
@@ -142,7 +142,7 @@ def test_auxiliary_losses_are_added_to_the_loss_and_reported(make_policy, make_b
     )
     policy = wrap_policy(make_policy(), config)
     loss, info = seeded(lambda: policy.forward(make_batch()))
-    out = policy.model.last_adapter_output
+    out = policy.adapter_output()
     assert out.load_balance_loss.item() > 0 and out.router_z_loss.item() > 0
     assert loss.item() == pytest.approx(info["action_loss"] + out.aux_loss.item(), rel=1e-6)
     assert info["loss"] == pytest.approx(loss.item())

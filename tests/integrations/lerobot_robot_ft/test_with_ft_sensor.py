@@ -168,7 +168,7 @@ def test_lerobot_record_records_the_wrench_and_split_force_moves_it_to_observati
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot.scripts.lerobot_record import RecordConfig, record
 
-    from force_adapter_lerobot.convert_force_dataset import split_force
+    from force_adapter_lerobot.tools.split_force import split_force
 
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
     monkeypatch.setattr(fake_arm.FakeLeader, "actions_given", 0)

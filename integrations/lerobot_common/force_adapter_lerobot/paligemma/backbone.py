@@ -18,7 +18,7 @@ from transformers import GemmaConfig, PaliGemmaConfig, SiglipVisionConfig
 from force_adapter import ConfigError, HostSpec
 from force_adapter.config import check_positive_int
 
-from .compiled import compile_methods
+from ..compiled import compile_methods
 
 NUM_HEADS = 8  # hard-coded in LeRobot's joint attention (compute_layer_complete)
 # Both Gemmas' attention projections: the LoRA default targets inside the backbone.

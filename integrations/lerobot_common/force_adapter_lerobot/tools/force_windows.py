@@ -24,7 +24,7 @@ import numpy as np
 from lerobot.datasets.io_utils import write_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from .convert_force_dataset import FORCE_KEY, check_roots, converter_parser, modify, read_column, scratch_beside
+from .split_force import FORCE_KEY, check_roots, converter_parser, modify, read_column, scratch_beside
 
 HISTORY_KEY, FUTURE_KEY = f"{FORCE_KEY}_history", f"{FORCE_KEY}_future"
 

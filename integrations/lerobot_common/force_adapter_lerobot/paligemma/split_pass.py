@@ -24,10 +24,11 @@ import torch.utils.checkpoint
 from lerobot.policies.common.vla_utils import make_att_2d_masks, prepare_attention_masks_4d
 from torch import Tensor, nn
 
+from ..force_aware_model import PrefixPass
+from ..seams import Masked
+
 KeyValue = tuple[Tensor, Tensor]  # ([b, h, p, c], [b, h, p, c]) after rotary embedding
-PaliGemmaModel = (
-    nn.Module
-)  # PI0Pytorch or PI05Pytorch: ``paligemma_with_expert`` and ``gradient_checkpointing_enabled``
+PaliGemmaModel = nn.Module  # PI0Pytorch or PI05Pytorch: ``paligemma_with_expert``, ``gradient_checkpointing_enabled``
 
 
 class _KeyValueTap:
@@ -127,3 +128,16 @@ def run_suffix(
         hidden = run(_suffix_layer, layer, hidden, mask, cos, sin, key, value, adarms_cond)
     output, _ = expert.norm(hidden, adarms_cond)
     return output
+
+
+class PaliGemmaSplitPass:
+    """The `ForceAwareModel` hooks of a model on the PaliGemma backbone: its passes run apart, as above."""
+
+    def _run_prefix(self, prefix: Masked) -> tuple[Tensor, list[KeyValue]]:
+        return run_prefix(self, *prefix)
+
+    def _run_suffix(self, suffix: Masked, prefix: PrefixPass, conditioning: Tensor | None) -> Tensor:
+        return run_suffix(self, *suffix, prefix.pad_masks, prefix.context, conditioning)
+
+    def _action_head(self, out: Tensor) -> Tensor:
+        return self._apply_checkpoint(self.action_out_proj, out)

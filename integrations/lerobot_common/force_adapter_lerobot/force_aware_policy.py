@@ -1,25 +1,17 @@
-"""The mixins a host's force-aware classes are made of: the model's guidance, the policy's force.
+"""`ForceAwarePolicy`: the policy mixin of every host: it reads the force and hands it to the model.
 
-A host's `LeRobotHost.attach` turns a policy (or a subclass) into ``ForceAware<Policy>`` and its
-inner model into ``ForceAware<Model>``, both subclasses made once per base class, so the wrapped
-policy is still an instance of its class and keeps its API. The policy reads and validates the
-force from the batch and hands it to the model for one call; the model runs
-
-    prefix (VLM, once) -> FVLMoE(VLM output, force) -> suffix (expert) + guidance,
-
-where at inference the prefix and FVLMoE run once per action chunk and the guidance is reused at
-every denoising step. The ablations place a force token instead (`force_adapter.ForceToken`): at
-the prefix's end (``*_before_vlm``, so the VLM processes it) or at the suffix's start
-(``concat_after_vlm``, in a block of its own that the action tokens attend to). What is generic
-lives here; a host adds its model's ``forward`` / ``sample_actions`` (calling `_fused_prefix`,
-`_guidance`, `_guided_suffix` and `_guided_output` at its seams) and its policy's batch handling.
+A host's `LeRobotHost.attach` turns a policy (or a subclass) into ``ForceAware<Policy>``, this mixin
+placed before its class (made once per base class), so the wrapped policy is still an instance of
+its class and keeps its API. The policy reads and validates the force from the batch (a window of
+readings with a force history), hands it to the model's `ForceChannel` for one call or writes it
+into the state (``state_concat``), adds the adapter's losses, and saves and loads the adapter with
+the policy (`weights.load_force_checkpoint`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import ClassVar
 
@@ -28,130 +20,17 @@ from huggingface_hub.constants import SAFETENSORS_SINGLE_FILE
 from lerobot.configs import PreTrainedConfig
 from lerobot.distributed import is_main_process
 from lerobot.policies.chunk import ChunkPolicySpec
-from lerobot.policies.common.flow_matching import euler_integrate
+from lerobot.policies.common.vla_utils import pad_vector
 from lerobot.policies.factory import get_policy_class
 from lerobot.utils.constants import OBS_LANGUAGE_TOKENS, OBS_STATE
 from lerobot.utils.feature_spec import FeatureSpec
 from torch import Tensor
 
-from force_adapter import ForceAdapterConfig, FVLMoEOutput, wrap_policy
+from force_adapter import ForceAdapterConfig, ForceTokenOutput, FVLMoEOutput, wrap_policy
 from force_adapter.force_history import ForceHistory
 from force_adapter.force_input import get_force
 
-from .weights import FORCE_CONFIG_FILE, checkpoint_file, load_config, load_strict, read_json, read_weights
-
-ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
-Masked = tuple[Tensor, Tensor, Tensor]  # a sequence [b, s, w] with its pad and attention masks [b, s]
-
-
-class ForceAwareModel:
-    """Mixin for a policy's inner model: the force for one call, FVLMoE's guidance and its injection."""
-
-    force_adapter_config: ForceAdapterConfig
-    _force: Tensor | None = None
-    last_adapter_output: FVLMoEOutput | None = None
-
-    @contextlib.contextmanager
-    def force_input(self, force: Tensor) -> Iterator[None]:
-        """Make ``force`` [b, f] the force reading for the calls inside the block."""
-        self._force = force
-        try:
-            yield
-        finally:
-            self._force = None
-
-    def _take_force(self) -> Tensor:
-        if self._force is None:
-            raise RuntimeError(
-                f"the force-aware model {type(self).__name__} was called without a force reading; call the policy "
-                f"(forward / predict_action_chunk / select_action), which reads batch[{self.force_adapter_config.force_key!r}]"
-            )
-        return self._force
-
-    def _fused_prefix(self, embs: Tensor, pad_masks: Tensor, att_masks: Tensor, force: Tensor) -> Masked:
-        """The prefix [b, p, d] (and its pad and attention masks [b, p]); with a ``*_before_vlm``
-        fusion the force token is appended, in the last token's attention block."""
-        if not self.force_adapter_config.token_before_vlm:
-            return embs, pad_masks, att_masks
-        token = self._force_token(force)
-        return with_token(embs, pad_masks, att_masks, token, at_start=False)
-
-    def _guidance(self, prefix_out: Tensor, prefix_pad_masks: Tensor, force: Tensor) -> Tensor | None:
-        """What the suffix gets: FVLMoE's H guidance tokens [b, H, D] from the VLM output [b, p, d] and
-        the force [b, f]; ``concat_after_vlm``'s force token [b, 1, D]; None when the prefix has it."""
-        cfg = self.force_adapter_config
-        if cfg.fusion == "concat_after_vlm":
-            return self._force_token(force)
-        if cfg.fusion != "fvlmoe":
-            return None
-        if not cfg.vlm_gradient:
-            prefix_out = prefix_out.detach()
-        out = getattr(self, ADAPTER_ATTR)(prefix_out, prefix_pad_masks, force)
-        self.last_adapter_output = out
-        return out.guidance
-
-    def _force_token(self, force: Tensor) -> Tensor:
-        out = getattr(self, ADAPTER_ATTR)(force)
-        self.last_adapter_output = out
-        return out.token
-
-    def _guided_suffix(self, embs: Tensor, pad_masks: Tensor, att_masks: Tensor, guidance: Tensor | None) -> Masked:
-        """The suffix [b, s, D] (and its masks): FVLMoE's guidance added to its last H tokens (paper),
-        or ``concat_after_vlm``'s force token placed first, in an attention block of its own."""
-        cfg = self.force_adapter_config
-        if cfg.fusion == "concat_after_vlm":
-            return with_token(embs, pad_masks, att_masks, guidance, at_start=True)
-        if guidance is None or cfg.injection != "suffix_embeddings":
-            return embs, pad_masks, att_masks
-        horizon = guidance.shape[1]
-        tail = embs[:, -horizon:] + guidance.to(embs.dtype)
-        return torch.cat([embs[:, :-horizon], tail], dim=1), pad_masks, att_masks
-
-    def _guided_output(self, out: Tensor, guidance: Tensor | None) -> Tensor:
-        """The expert's last H outputs [b, H, D] with FVLMoE's guidance added (the released code)."""
-        if self.force_adapter_config.fusion != "fvlmoe" or self.force_adapter_config.injection != "expert_output":
-            return out
-        return out + guidance.to(out.dtype)
-
-    def _denoise(
-        self,
-        velocity: Callable[[Tensor, Tensor], Tensor],
-        noise: Tensor,
-        num_steps: int,
-        guided_rtc: bool = True,
-        hard_prefix: Tensor | None = None,
-        hard_prefix_mask: Tensor | None = None,
-        **kwargs,
-    ) -> Tensor:
-        """The base's Euler integration of ``velocity(x_t, t)`` from ``noise`` [b, H, A], with RTC's
-        guidance when enabled and ``guided_rtc`` (``kwargs``: RTC's ``inference_delay``,
-        ``prev_chunk_left_over``, ``execution_horizon``), or a clean ``hard_prefix`` [b, H, A] clamped
-        where ``hard_prefix_mask`` is set (RTC's trained mode)."""
-        return euler_integrate(
-            velocity,
-            noise,
-            num_steps,
-            rtc_processor=self.rtc_processor,
-            rtc_enabled=self._rtc_enabled() and guided_rtc,
-            inference_delay=kwargs.get("inference_delay"),
-            prev_chunk_left_over=kwargs.get("prev_chunk_left_over"),
-            execution_horizon=kwargs.get("execution_horizon"),
-            hard_prefix=hard_prefix,
-            hard_prefix_mask=hard_prefix_mask,
-        )
-
-
-def with_token(embs: Tensor, pad_masks: Tensor, att_masks: Tensor, token: Tensor, at_start: bool) -> Masked:
-    """``token`` [b, 1, w] added to the sequence ``embs`` [b, s, w] and its masks [b, s] (LeRobot's
-    convention: an attention mask of 1 starts a block that attends to every earlier block). At the
-    start it is a block of its own; at the end it joins the last token's block."""
-    token = token.to(embs.dtype)
-    valid = pad_masks.new_ones(pad_masks.shape[0], 1)
-    if at_start:
-        opens = att_masks.new_ones(att_masks.shape[0], 1)
-        return (torch.cat([token, embs], 1), torch.cat([valid, pad_masks], 1), torch.cat([opens, att_masks], 1))
-    joins = att_masks.new_zeros(att_masks.shape[0], 1)
-    return torch.cat([embs, token], 1), torch.cat([pad_masks, valid], 1), torch.cat([att_masks, joins], 1)
+from .weights import FORCE_CONFIG_FILE, checkpoint_file, load_config, load_force_checkpoint, read_json
 
 
 class ForceAwarePolicy:
@@ -165,7 +44,6 @@ class ForceAwarePolicy:
     force_adapter_config: ForceAdapterConfig
     force_base_class: type  # the class that was wrapped
     force_readings: ForceHistory  # with a force history: the last K readings at inference
-    _step_window: Tensor | None = None  # this control step's window, while select_action runs
     config_class_of_wrapped: ClassVar[type]
     saved_as_registered: ClassVar[tuple[type, ...]] = ()
 
@@ -175,7 +53,7 @@ class ForceAwarePolicy:
             "or loaded with from_pretrained, not constructed directly"
         )
 
-    def _force(self, batch: dict[str, Tensor]) -> Tensor:
+    def _read_force(self, batch: dict[str, Tensor]) -> Tensor:
         """The force the model gets: [b, f], or with a force history [b, K, f]: a training batch's window,
         else the policy's own (this control step's reading pushed into it)."""
         cfg = self.force_adapter_config
@@ -189,8 +67,8 @@ class ForceAwarePolicy:
                 f"which this batch lacks (keys {sorted(batch)}); add it with force-adapter-force-windows --history "
                 f"{cfg.force_history}"
             )
-        if self._step_window is not None:  # select_action pushed this step's reading
-            return self._step_window
+        if self.model.force_channel.step_window is not None:  # select_action pushed this step's reading
+            return self.model.force_channel.step_window
         return self.force_readings.push(self._batch_force(batch, cfg.force_key))
 
     def _batch_force(self, batch: dict[str, Tensor], key: str, steps: int | None = None) -> Tensor:
@@ -205,11 +83,12 @@ class ForceAwarePolicy:
         cfg = self.force_adapter_config
         if cfg.force_history == 1 or cfg.force_history_key in batch:
             return super().select_action(batch, *args, **kwargs)
-        self._step_window = self.force_readings.push(self._batch_force(batch, cfg.force_key))
+        channel = self.model.force_channel
+        channel.step_window = self.force_readings.push(self._batch_force(batch, cfg.force_key))
         try:
             return super().select_action(batch, *args, **kwargs)
         finally:
-            self._step_window = None
+            channel.step_window = None
 
     def reset(self) -> None:
         """The base's reset, and a force history's readings forgotten (a new episode)."""
@@ -221,9 +100,24 @@ class ForceAwarePolicy:
     def _model_force(self, batch: dict[str, Tensor]) -> contextlib.AbstractContextManager:
         """The model's force for one call, when the model takes it (FVLMoE, a force token; ``state_concat``
         goes through the state, ``none`` ignores the force)."""
-        if not self.force_adapter_config.model_reads_force:
+        if not self.force_adapter_config.fusion_spec.model_reads_force:
             return contextlib.nullcontext()
-        return self.model.force_input(self._force(batch))
+        return self.model.force_input(self._read_force(batch))
+
+    def adapter_output(self) -> FVLMoEOutput | ForceTokenOutput | None:
+        """The adapter's output in the last call (FVLMoE's guidance and routing, a force token), or None
+        when the model takes no force; a new action chunk gives a new output."""
+        channel = getattr(self.model, "force_channel", None)
+        return None if channel is None else channel.adapter_output
+
+    def prepare_state(self, batch: dict[str, Tensor]) -> Tensor:
+        """The base's padded state [b, max_state_dim]; with the force entering the state (``state_concat``)
+        the reading follows the robot's state (a SmolVLA training batch's last observation step)."""
+        if self.force_adapter_config.fusion_spec.enters != "state":
+            return super().prepare_state(batch)
+        state = batch[OBS_STATE][:, -1, :] if batch[OBS_STATE].ndim > 2 else batch[OBS_STATE]
+        state = torch.cat([state, self._read_force(batch).to(state.dtype)], dim=-1)
+        return pad_vector(state, self.config.max_state_dim)
 
     def forward(self, batch: dict[str, Tensor], *args, **kwargs) -> tuple[Tensor, dict]:
         """The base policy's training loss, plus the adapter's weighted losses (router, future force),
@@ -242,8 +136,8 @@ class ForceAwarePolicy:
         """The adapter's weighted losses to add (per sample [b] if ``per_sample``) and their logged values."""
         cfg = self.force_adapter_config
         added, terms = 0.0, {}
-        if cfg.has_router and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
-            out = self.model.last_adapter_output
+        if cfg.fusion_spec.routes and (cfg.load_balance_coef > 0 or cfg.router_z_loss_coef > 0):
+            out = self.adapter_output()
             added = added + out.aux_loss
             terms["force_adapter/load_balance_loss"] = out.load_balance_loss.item()
             terms["force_adapter/router_z_loss"] = out.router_z_loss.item()
@@ -254,7 +148,7 @@ class ForceAwarePolicy:
                     f"which this batch lacks (keys {sorted(batch)}); add it with force-adapter-force-windows --future H"
                 )
             target = self._batch_force(batch, cfg.future_force_key, cfg.horizon)
-            predicted = self.model.last_adapter_output.future_force
+            predicted = self.adapter_output().future_force
             error = (predicted.float() - target.float()).pow(2).mean(dim=(1, 2))  # [b]
             added = added + cfg.future_force_coef * (error if per_sample else error.mean())
             terms["force_adapter/future_force_loss"] = error.mean().item()
@@ -335,12 +229,10 @@ class ForceAwarePolicy:
         unexpected key is an error, never random weights.
         """
         source = str(pretrained_name_or_path)
-        weights_file = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
+        checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if it is absent
         config = config or load_config(source, **kwargs)
         adapter_config = ForceAdapterConfig.from_dict(read_json(checkpoint_file(source, FORCE_CONFIG_FILE, **kwargs)))
         base = getattr(cls, "force_base_class", None) or get_policy_class(config.type)
         if issubclass(base, ForceAwarePolicy):  # a registered type, which attaches the adapter itself
             return base.from_pretrained(source, config=config, **kwargs)
-        policy = wrap_policy(base(config), adapter_config)
-        load_strict(policy, read_weights(weights_file), source)
-        return policy.to(config.device).eval()
+        return load_force_checkpoint(source, wrap_policy(base(config), adapter_config), config.device, **kwargs)
