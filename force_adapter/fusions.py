@@ -54,9 +54,10 @@ class Fusion:
 
     @property
     def fresh_equals_base(self) -> bool:
-        """Whether a freshly wrapped policy (zero-initialized output) acts exactly as its base: an added
-        token takes attention from the others even when it is zero."""
-        return not self.adds_token
+        """Whether a freshly wrapped policy (zero-initialized output) acts exactly as its base: FVLMoE's
+        guidance starts at zero, but an added token takes attention from the others even when it is zero,
+        and a force in the state meets the base's own weights of the padded state columns it fills."""
+        return self.enters in ("guidance", "nowhere")
 
     @property
     def has_fvlmoe(self) -> bool:

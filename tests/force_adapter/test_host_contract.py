@@ -15,8 +15,8 @@ import pytest
 import torch
 from safetensors.torch import load_file, save_file
 
-from force_adapter import ForceAdapterConfig, ForceToken, FVLMoE, find_host, register_host, unwrap_policy, wrap_policy
-from force_adapter.fusions import fusions_where
+from force_adapter import ConfigError, ForceAdapterConfig, ForceToken, FVLMoE, find_host, register_host, unwrap_policy, wrap_policy
+from force_adapter.fusions import FUSIONS, fusions_where
 from force_adapter.lora import apply_lora, load_lora, merge_lora, save_lora
 from force_adapter.testing import HostCase, ToyHost, toy_case
 
@@ -200,3 +200,24 @@ def test_an_ablations_force_token_is_read_once_per_chunk_trained_and_saved(name,
     assert torch.equal(case.actions(case.load(tmp_path), batch), actions)
     base = unwrap_policy(policy)
     assert not hasattr(base.model, "force_adapter") and type(base.model) is type(case.make_policy(0).model)
+
+
+@pytest.mark.parametrize("fusion", sorted(FUSIONS))
+def test_every_fusion_a_host_declares_acts_as_its_table_row_says(case, fusion):
+    """Host x fusion: a fusion the host declares wraps, equals the base when fresh exactly when its row
+    says so, reads the force exactly when its row says so, trains and unwraps; any other is refused."""
+    base, spec = case.make_policy(0), FUSIONS[fusion]
+    if fusion not in find_host(base).supported_fusions(base):
+        with pytest.raises((ConfigError, ValueError), match=fusion):
+            wrap_policy(base, ForceAdapterConfig(fusion=fusion))
+        return
+    batch = case.make_batch()
+    fresh = wrap_policy(case.make_policy(0), ForceAdapterConfig(fusion=fusion))
+    equal = torch.equal(case.loss(fresh, batch), case.loss(base, batch))
+    assert equal == torch.equal(case.actions(fresh, batch), case.actions(base, batch)) == spec.fresh_equals_base
+    active = wrap_policy(case.make_policy(0), ForceAdapterConfig(fusion=fusion, zero_init_output=False, num_experts=2))
+    flipped = {**batch, "observation.force": -batch["observation.force"]}
+    assert (not torch.equal(case.actions(active, batch), case.actions(active, flipped))) == spec.reads_force
+    case.loss(active, batch).backward()
+    trained = [name for name, p in active.named_parameters() if p.grad is not None and p.grad.abs().sum() > 0]
+    assert trained and type(unwrap_policy(active)) is type(base)
