@@ -47,7 +47,10 @@ def test_from_dict_rejects_unknown_keys():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"fusion": "concat"}, r"fusion must be one of \['fvlmoe', 'state_concat', 'none', 'linear_before_vlm', .*\], got 'concat'"),
+        (
+            {"fusion": "concat"},
+            r"fusion must be one of \['fvlmoe', 'state_concat', 'none', 'linear_before_vlm', .*\], got 'concat'",
+        ),
         ({"injection": "prefix"}, r"injection must be one of .*got 'prefix'"),
         ({"force_key": ""}, r"force_key must be a non-empty string"),
         ({"force_dim": 0}, r"force_dim must be a positive int, got 0"),

@@ -49,4 +49,3 @@ def test_the_declarations_answer_the_questions_the_code_asks():
 def test_fvlmoes_options_are_refused_by_the_other_fusions_naming_those_that_take_them(fusion, option):
     with pytest.raises(ConfigError, match=rf"{next(iter(option))} is an option of FVLMoE \(fusion in \['fvlmoe'\]\)"):
         ForceAdapterConfig(fusion=fusion, **option)
-

@@ -15,7 +15,16 @@ import pytest
 import torch
 from safetensors.torch import load_file, save_file
 
-from force_adapter import ConfigError, ForceAdapterConfig, ForceToken, FVLMoE, find_host, register_host, unwrap_policy, wrap_policy
+from force_adapter import (
+    ConfigError,
+    ForceAdapterConfig,
+    ForceToken,
+    FVLMoE,
+    find_host,
+    register_host,
+    unwrap_policy,
+    wrap_policy,
+)
 from force_adapter.fusions import FUSIONS, fusions_where
 from force_adapter.lora import apply_lora, load_lora, merge_lora, save_lora
 from force_adapter.testing import HostCase, ToyHost, toy_case
