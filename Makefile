@@ -11,13 +11,13 @@ export PYTHONUNBUFFERED := 1
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml integrations/lerobot_common/pyproject.toml integrations/lerobot_pi0/pyproject.toml integrations/lerobot_pi05/pyproject.toml integrations/lerobot_smolvla/pyproject.toml sim/pyproject.toml bench/pyproject.toml integrations/lerobot_robot_ft/pyproject.toml scripts/find_python.sh
+$(STAMP): pyproject.toml integrations/lerobot_common/pyproject.toml integrations/lerobot_pi0/pyproject.toml integrations/lerobot_pi05/pyproject.toml integrations/lerobot_smolvla/pyproject.toml sim/pyproject.toml bench/pyproject.toml sensors/lerobot_robot_ft/pyproject.toml scripts/find_python.sh
 	@if ! $(BIN)/python -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' 2>/dev/null; then \
 		rm -rf $(VENV) && python=$$(scripts/find_python.sh) && echo "creating $(VENV) with $$python" && \
 		$$python -m venv $(VENV); \
 	fi
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_common -e integrations/lerobot_pi0 -e integrations/lerobot_pi05 -e integrations/lerobot_smolvla -e integrations/lerobot_robot_ft -e sim -e bench
+	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_common -e integrations/lerobot_pi0 -e integrations/lerobot_pi05 -e integrations/lerobot_smolvla -e sensors/lerobot_robot_ft -e sim -e bench
 	@touch $@
 
 test: $(STAMP)

@@ -30,7 +30,7 @@ from functools import cached_property
 import numpy as np
 from lerobot.robots import Robot, RobotConfig
 
-from force_adapter import ConfigError
+from lerobot_robot_ft import ConfigError
 
 from .env import CAMERAS, ForceSimEnv
 from .record import ACTION_NAMES, STATE_NAMES

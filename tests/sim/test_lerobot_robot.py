@@ -14,7 +14,7 @@ from lerobot_env_forcesim.record import dataset_features
 from lerobot_env_forcesim.robot import ForceSimRobot, ForceSimRobotConfig, live_robot
 from lerobot_robot_ft import SensorError, WithFTSensorConfig
 
-from force_adapter import ConfigError
+from lerobot_robot_ft import ConfigError
 
 TASK, SIZE, FPS, EPISODE_S = "press_pump", 32, 20, 4.0  # 80 frames an episode, fewer under load
 

@@ -16,10 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from force_adapter import ConfigError
 
 from . import rdt
-from .sensor import ForceTorqueSensor, ForceTorqueSensorConfig, SensorError, StaleReading, WrenchReading
+from .sensor import ConfigError, ForceTorqueSensor, ForceTorqueSensorConfig, SensorError, StaleReading, WrenchReading
 
 
 @ForceTorqueSensorConfig.register_subclass("netft")

@@ -11,10 +11,8 @@ from dataclasses import dataclass
 
 from lerobot.robots import RobotConfig
 
-from force_adapter import ConfigError
-from force_adapter.config import check_positive_int
 
-from .sensor import ForceTorqueSensorConfig
+from .sensor import ConfigError, ForceTorqueSensorConfig, check_positive_int
 
 
 class WrappedRobotConfig:

@@ -11,6 +11,17 @@ import numpy as np
 AXES = ("fx", "fy", "fz", "tx", "ty", "tz")  # forces in N, then torques in N m, in the sensor's frame
 
 
+class ConfigError(Exception):
+    """A sensor or robot option has a value it cannot take; the message names the option. Not a
+    ``ValueError``: LeRobot's parser (draccus) would hide its message behind "Couldn't instantiate"."""
+
+
+def check_positive_int(name: str, value: object) -> None:
+    """Raise `ConfigError` unless ``value`` is an int > 0 (a bool is not)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise ConfigError(f"{name} must be a positive int, got {value!r}")
+
+
 class SensorError(RuntimeError):
     """The sensor reported a fault, or cannot be reached."""
 

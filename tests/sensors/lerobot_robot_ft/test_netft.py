@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from lerobot_robot_ft import NetFTConfig, NetFTEmulator, NetFTSensor, SensorError, StaleReading, rdt
 
-from force_adapter import ConfigError
+from lerobot_robot_ft import ConfigError
 
 WRENCH = (1.5, -2.25, -10.0, 0.125, -0.5, 0.03)
 
