@@ -46,6 +46,18 @@ def tiny_batch(batch_size: int = 3, seed: int = 0, cameras: tuple[str, ...] = CA
     }
 
 
+def tiny_stats() -> dict[str, dict[str, Tensor]]:
+    """Dataset statistics for `tiny_settings`' features: the force's (every mode's), the state's and the action's."""
+    return {
+        "observation.force": {
+            "mean": torch.tensor([1.0, 0.0, 1.0, 0.0, 0.0, 0.0]), "std": torch.full((6,), 2.0),
+            "min": torch.full((6,), -4.0), "max": torch.full((6,), 4.0),
+        },
+        "observation.state": {"mean": torch.zeros(STATE), "std": torch.ones(STATE)},
+        "action": {"mean": torch.zeros(ACTION), "std": torch.ones(ACTION)},
+    }  # fmt: skip
+
+
 def lerobot_case(name: str, make_config: Callable[[], object], policy_class: type[nn.Module]) -> HostCase:
     """A LeRobot host in the contract suite: a tiny ``policy_class``, its loss and its sampled chunk."""
 

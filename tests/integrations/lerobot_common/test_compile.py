@@ -10,18 +10,11 @@ import functools
 import pytest
 import torch
 import torch._dynamo
-from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
-from lerobot_policy_pi0_force.testing import tiny_config as pi0_config
-from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Policy
-from lerobot_policy_pi05_force.testing import tiny_config as pi05_config
-from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
-from lerobot_policy_smolvla_force.testing import tiny_config as smolvla_config
+from tiny_hosts import HOSTS
 
 from force_adapter import ForceAdapterConfig, wrap_policy
 from force_adapter_lerobot.testing import tiny_batch
 
-HOSTS = {"pi0": (SizedPI0Policy, pi0_config), "pi05": (SizedPI05Policy, pi05_config),
-         "smolvla": (SizedSmolVLAPolicy, smolvla_config)}  # fmt: skip
 TOLERANCE = 1e-5  # compiled against eager actions, absolute: the same graphs, fused differently
 
 

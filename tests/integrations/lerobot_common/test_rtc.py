@@ -4,18 +4,10 @@ the base with RTC's guidance on, and a trained adapter's force still reaches the
 import pytest
 import torch
 from lerobot.policies.rtc.configuration_rtc import RTCConfig
-from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
-from lerobot_policy_pi0_force.testing import tiny_config as pi0_config
-from lerobot_policy_pi05_force.sized_pi05 import SizedPI05Policy
-from lerobot_policy_pi05_force.testing import tiny_config as pi05_config
-from lerobot_policy_smolvla_force.sized_smolvla import SizedSmolVLAPolicy
-from lerobot_policy_smolvla_force.testing import tiny_config as smolvla_config
+from tiny_hosts import HOSTS, tiny_policy
 
 from force_adapter import ForceAdapterConfig, wrap_policy
 from force_adapter_lerobot.testing import CHUNK, tiny_batch
-
-HOSTS = {"pi0": (SizedPI0Policy, pi0_config), "pi05": (SizedPI05Policy, pi05_config),
-         "smolvla": (SizedSmolVLAPolicy, smolvla_config)}  # fmt: skip
 
 
 def make(host: str) -> torch.nn.Module:
@@ -45,8 +37,7 @@ def test_rtc_guided_chunks_of_a_fresh_wrap_equal_the_base_and_read_the_force(hos
 
 
 def trained_rtc_pi05(**overrides) -> torch.nn.Module:
-    torch.manual_seed(0)
-    return SizedPI05Policy(pi05_config(rtc_training_max_delay=2, **overrides))
+    return tiny_policy("pi05", rtc_training_max_delay=2, **overrides)
 
 
 def test_pi05s_training_time_rtc_loss_of_a_fresh_wrap_equals_the_base():

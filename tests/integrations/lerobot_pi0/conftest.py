@@ -7,8 +7,6 @@ from lerobot_policy_pi0_force.testing import tiny_config
 
 from force_adapter_lerobot.testing import tiny_batch
 
-__all__ = ["seeded", "tiny_config"]  # imported by the tests of this folder
-
 
 @pytest.fixture
 def make_policy():
@@ -22,8 +20,3 @@ def make_policy():
 @pytest.fixture
 def make_batch():
     return tiny_batch
-
-
-def seeded(fn, seed: int = 1):
-    torch.manual_seed(seed)
-    return fn()

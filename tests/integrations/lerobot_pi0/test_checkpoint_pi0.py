@@ -1,4 +1,5 @@
-"""save_pretrained / from_pretrained of wrapped pi0 policies."""
+"""pi0's checkpoints: a new process, the registered type a wrapped pi0 is saved as, a config-only (sharded)
+checkpoint, LeRobot's own pi0 config (what every host's checkpoints do: `lerobot_common/test_checkpoints.py`)."""
 
 import json
 import os
@@ -8,70 +9,15 @@ import sys
 
 import pytest
 import torch
-from conftest import seeded
 from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.force_aware import ForceAwarePI0Policy
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
+from tiny_hosts import seeded
 
 from force_adapter import ForceAdapterConfig, wrap_policy
 from force_adapter_lerobot.paligemma.backbone import SIZE_FIELDS
-
-
-@pytest.mark.parametrize("fusion", ["fvlmoe", "state_concat"])
-def test_round_trip_gives_identical_outputs(make_policy, make_batch, tmp_path, fusion):
-    config = ForceAdapterConfig(fusion=fusion, injection="expert_output", zero_init_output=False, num_experts=3)
-    policy = wrap_policy(make_policy(), config)
-    policy.save_pretrained(tmp_path)
-    saved = json.loads((tmp_path / "force_adapter.json").read_text())
-    assert saved["fusion"] == fusion and saved["num_experts"] == 3 and saved["vlm_width"] == 64
-
-    loaded = type(policy).from_pretrained(tmp_path)
-    assert type(loaded) is type(policy)
-    assert loaded.force_adapter_config == policy.force_adapter_config
-    batch = make_batch()
-    policy.eval()
-    assert torch.equal(
-        seeded(lambda: loaded.predict_action_chunk(batch)), seeded(lambda: policy.predict_action_chunk(batch))
-    )
-    assert seeded(lambda: loaded.forward(batch))[0].item() == seeded(lambda: policy.forward(batch))[0].item()
-
-
-def test_adapter_weights_are_saved_under_a_stable_prefix(make_policy, tmp_path):
-    policy = wrap_policy(make_policy())
-    policy.save_pretrained(tmp_path)
-    keys = load_file(tmp_path / "model.safetensors").keys()
-    adapter_keys = {k for k in keys if "force" in k}
-    assert adapter_keys and all(k.startswith("model.force_adapter.") for k in adapter_keys)
-    assert "model.force_adapter.out_proj.weight" in adapter_keys
-
-
-def test_loading_a_checkpoint_with_missing_or_unexpected_keys_fails(make_policy, tmp_path):
-    policy = wrap_policy(make_policy())
-    policy.save_pretrained(tmp_path)
-    weights = load_file(tmp_path / "model.safetensors")
-    del weights["model.force_adapter.out_proj.weight"]
-    weights["model.extra.weight"] = torch.zeros(1)
-    save_file(weights, tmp_path / "model.safetensors")
-    with pytest.raises(KeyError) as error:
-        type(policy).from_pretrained(tmp_path)
-    assert "model.extra.weight" in str(error.value)
-    assert "model.force_adapter.out_proj.weight" in str(error.value)
-
-
-def test_loading_a_plain_pi0_checkpoint_as_force_aware_fails(make_policy, tmp_path):
-    make_policy().save_pretrained(tmp_path)
-    wrapped_class = type(wrap_policy(make_policy()))
-    with pytest.raises(FileNotFoundError, match="has no force_adapter.json"):
-        wrapped_class.from_pretrained(tmp_path)
-
-
-def test_force_aware_classes_are_not_constructed_directly(make_policy):
-    wrapped_class = type(wrap_policy(make_policy()))
-    with pytest.raises(TypeError, match="made by force_adapter.wrap_policy"):
-        wrapped_class(make_policy().config)
-    assert issubclass(wrapped_class, SizedPI0Policy)
 
 
 def test_a_wrapped_checkpoint_loads_in_a_new_process_and_never_as_a_force_blind_policy(
@@ -156,17 +102,11 @@ def test_the_pi0_force_config_of_lerobots_own_pi0_builds_the_same_model():
 
 @pytest.mark.parametrize(
     ("name", "damage", "message"),
-    [("model.safetensors", "empty", "is not a whole safetensors file"),
-     ("model.safetensors", "truncated", "is not a whole safetensors file"),
-     ("config.json", "empty", "is not valid JSON"), ("force_adapter.json", "empty", "is not valid JSON")],
+    [("model.safetensors", "empty", "is not a whole safetensors file"), ("config.json", "empty", "is not valid JSON")],
 )  # fmt: skip
-def test_a_damaged_checkpoint_file_is_refused_naming_it_and_what_to_do(make_policy, tmp_path, name, damage, message):
-    """A save cut off mid-file: before, "header too small" or a bare JSONDecodeError named no file."""
+def test_pi0_forces_loader_refuses_a_damaged_file_naming_it(make_policy, tmp_path, name, damage, message):
     save_wrapped(make_policy(), tmp_path / "ckpt")
     path = tmp_path / "ckpt" / name
-    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2] if damage == "truncated" else b"")
-    with pytest.raises(ValueError, match=rf"{re.escape(str(path))} {message} .*use an earlier checkpoint"):
-        ForceAwarePI0Policy.from_pretrained(tmp_path / "ckpt")
-    if name != "force_adapter.json":  # pi0_force's own loader reads the adapter from config.json
-        with pytest.raises(ValueError, match=rf"{re.escape(str(path))} {message}"):
-            PI0ForcePolicy.from_pretrained(tmp_path / "ckpt")
+    path.write_bytes(b"")
+    with pytest.raises(ValueError, match=rf"{re.escape(str(path))} {message}"):
+        PI0ForcePolicy.from_pretrained(tmp_path / "ckpt")

@@ -1,11 +1,11 @@
 """``fusion='none'``: the pi0 baseline through the same wrapped class, config and processors, force ignored."""
 
 import torch
-from conftest import seeded
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
-from test_modeling_pi0_force import force_config
+from lerobot_policy_pi0_force.testing import tiny_force_config as force_config
+from tiny_hosts import seeded
 
 from force_adapter import ForceAdapterConfig, unwrap_policy, wrap_policy
 

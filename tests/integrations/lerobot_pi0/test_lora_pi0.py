@@ -2,8 +2,8 @@
 
 import pytest
 import torch
-from conftest import seeded
 from safetensors import safe_open
+from tiny_hosts import seeded
 
 from force_adapter import ForceAdapterConfig, wrap_policy
 from force_adapter.lora import apply_lora, load_lora, lora_config, merge_lora, save_lora

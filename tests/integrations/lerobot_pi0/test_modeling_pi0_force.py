@@ -3,25 +3,17 @@
 import draccus
 import pytest
 import torch
-from conftest import seeded, tiny_config
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.policies.factory import get_policy_class
 from lerobot_policy_pi0_force.configuration_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+from lerobot_policy_pi0_force.testing import tiny_config
+from lerobot_policy_pi0_force.testing import tiny_force_config as force_config
 from safetensors.torch import load_file, save_file
+from tiny_hosts import seeded
 
 from force_adapter import ConfigError, ForceAdapterConfig, wrap_policy
-
-
-def force_config(**overrides) -> PI0ForceConfig:
-    base = tiny_config()
-    features = {**base.input_features, "observation.force": PolicyFeature(FeatureType.STATE, (6,))}
-    fields = {f: getattr(base, f) for f in ("chunk_size", "n_action_steps", "max_state_dim", "max_action_dim",
-                                             "tokenizer_max_length", "num_inference_steps", "device")}  # fmt: skip
-    return PI0ForceConfig.tiny(
-        **{**fields, "input_features": features, "output_features": base.output_features, **overrides}
-    )
 
 
 def test_the_type_is_registered_and_every_adapter_option_is_a_cli_flag():

@@ -4,21 +4,15 @@ import pytest
 import torch
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
+from lerobot_policy_pi0_force.testing import tiny_force_config as force_config
 from offline_assets import install_tokenizer
-from test_modeling_pi0_force import force_config
 
 from force_adapter import ForceAdapterConfig
 from force_adapter_lerobot.processor import ForceShapeProcessorStep
+from force_adapter_lerobot.testing import tiny_stats
 
 FORCE = torch.tensor([[1.0, -2.0, 3.0, 0.5, 0.0, -1.0]])
-STATS = {
-    "observation.force": {
-        "mean": torch.tensor([1.0, 0.0, 1.0, 0.0, 0.0, 0.0]), "std": torch.full((6,), 2.0),
-        "min": torch.full((6,), -4.0), "max": torch.full((6,), 4.0),
-    },
-    "observation.state": {"mean": torch.zeros(5), "std": torch.ones(5)},
-    "action": {"mean": torch.zeros(4), "std": torch.ones(4)},
-}  # fmt: skip
+STATS = tiny_stats()
 
 
 def preprocess(config, stats=STATS) -> dict:

@@ -2,8 +2,8 @@
 
 import pytest
 import torch
-from conftest import seeded
 from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
+from tiny_hosts import seeded
 
 from force_adapter import ForceAdapterConfig, unwrap_policy, wrap_policy
 

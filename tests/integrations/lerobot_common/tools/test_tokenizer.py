@@ -9,13 +9,15 @@ import pytest
 import torch
 from lerobot.processor import PolicyProcessorPipeline
 from lerobot_policy_pi0_force.processor_pi0_force import make_pi0_force_pre_post_processors
+from lerobot_policy_pi0_force.testing import tiny_force_config as force_config
 from offline_assets import TASK, make_force_dataset
-from test_modeling_pi0_force import force_config
-from test_processor_pi0_force import STATS
 from transformers import AutoTokenizer
 
 from force_adapter import ConfigError
+from force_adapter_lerobot.testing import tiny_stats
 from force_adapter_lerobot.tools.tokenizer import build_tokenizer, main
+
+STATS = tiny_stats()
 
 BIN = Path(sys.executable).parent
 
