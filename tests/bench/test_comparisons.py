@@ -1,10 +1,10 @@
 """Two policies compared: paired on shared seeds where cells keep outcomes, Holm over the primary ones."""
 
 import pytest
+from bench_cells import cell
 from force_adapter_bench.comparisons import POOLED, comparisons, render
 from force_adapter_bench.plan import parse_plan
 from force_adapter_bench.stats import fisher_exact, holm, mcnemar_exact
-from test_report import cell
 
 PLAN = parse_plan(
     'name = "t"\ntasks = ["press_pump", "wipe_board"]\nfusions = ["none", "state_concat", "fvlmoe"]\n'

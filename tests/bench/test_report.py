@@ -3,6 +3,7 @@
 import json
 
 import pytest
+from bench_cells import cell
 from force_adapter_bench.cells import summarize_eval
 from force_adapter_bench.plan import parse_plan
 from force_adapter_bench.report import (
@@ -65,14 +66,6 @@ def test_missing_or_disagreeing_episodes_are_refused(tmp_path):
     write_eval(tmp_path, [True, False], [5, 6], is_success=True)
     with pytest.raises(ValueError, match=r"disagree on the success of seeds \[6\]"):
         summarize_eval(tmp_path / "eval_info.json", tmp_path / "metrics.jsonl", [5, 6])
-
-
-def cell(task, fusion, condition, k, n=4, **extra):
-    low, high = wilson_interval(k, n)
-    return {"task": task, "fusion": fusion, "condition": condition, "episodes": n, "successes": k,
-            "success_rate": k / n, "wilson95": [low, high], "mean_contact_force": 5.0, "mean_peak_force": 12.0,
-            "max_peak_force": 20.0, "time_to_success_s": 3.0 if k else None, "parameters": 1000 + 10 * k,
-            "train_wall_s": 60.0, "eval_wall_s": 6.0, "video": None, **extra}  # fmt: skip
 
 
 def test_the_verdict_says_when_a_policy_does_not_use_force():

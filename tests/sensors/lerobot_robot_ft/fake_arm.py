@@ -1,10 +1,14 @@
 """`FakeArm` (``fake_arm``) and `FakeLeader` (``fake_leader``): a two-joint robot and its teleoperator
-without hardware, to wrap and record with in tests."""
+without hardware, to wrap and record with in tests; and `robot_from_flags`, the arm with a Net F/T
+emulator as ``--robot.type=with_ft_sensor`` builds it."""
 
 from dataclasses import dataclass
 
-from lerobot.robots import Robot, RobotConfig
+import draccus
+import numpy as np
+from lerobot.robots import Robot, RobotConfig, make_robot_from_config
 from lerobot.teleoperators import Teleoperator, TeleoperatorConfig
+from lerobot_robot_ft import NetFTEmulator, WithFTSensor
 
 JOINTS = ("shoulder.pos", "elbow.pos")
 
@@ -105,3 +109,26 @@ class FakeLeader(Teleoperator):
 
     def disconnect(self) -> None:
         self.connected = False
+
+
+WRENCH = np.array([1.5, -2.25, -10.0, 0.125, -0.5, 0.03])
+CONTACT = np.array([0.0, 0.0, -4.0, 0.0, 0.2, 0.0])
+NAMES = ["force.fx", "force.fy", "force.fz", "force.tx", "force.ty", "force.tz"]
+
+
+@dataclass
+class Flags:
+    robot: RobotConfig
+
+
+def robot_from_flags(device: NetFTEmulator, tmp_path, *flags: str) -> WithFTSensor:
+    """As ``lerobot-record --robot.type=with_ft_sensor ...`` builds it."""
+    args = [
+        "--robot.type=with_ft_sensor", f"--robot.calibration_dir={tmp_path}", "--robot.robot.type=fake_arm",
+        f"--robot.robot.calibration_dir={tmp_path}", "--robot.sensor.type=netft",
+        f"--robot.sensor.host={device.host}", f"--robot.sensor.port={device.port}", "--robot.tare_samples=20", *flags,
+    ]  # fmt: skip
+    robot = make_robot_from_config(draccus.parse(Flags, args=args).robot)
+    if not isinstance(robot, WithFTSensor):
+        raise TypeError(f"the flags built a {type(robot).__name__}, not a WithFTSensor")
+    return robot

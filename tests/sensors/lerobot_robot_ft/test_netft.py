@@ -5,9 +5,7 @@ import time
 
 import numpy as np
 import pytest
-from lerobot_robot_ft import NetFTConfig, NetFTEmulator, NetFTSensor, SensorError, StaleReading, rdt
-
-from lerobot_robot_ft import ConfigError
+from lerobot_robot_ft import ConfigError, NetFTConfig, NetFTEmulator, NetFTSensor, SensorError, StaleReading, rdt
 
 WRENCH = (1.5, -2.25, -10.0, 0.125, -0.5, 0.03)
 

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from fake_arm import NAMES, WRENCH, robot_from_flags
 from lerobot_robot_ft import NetFTEmulator
 from lerobot_robot_ft.rollout_names import RolloutNames
-from test_with_ft_sensor import NAMES, WRENCH, robot_from_flags
 
 FEATURES = {"x": float, "shoulder.pos": float, "wheel.vel": float, "front": (8, 8, 3), "dz": float}
 

@@ -2,35 +2,14 @@
 
 import re
 import time
-from dataclasses import dataclass
 
 import draccus
 import fake_arm  # registers fake_arm
 import numpy as np
 import pytest
-from lerobot.robots import RobotConfig, make_robot_from_config
+from fake_arm import CONTACT, NAMES, WRENCH, robot_from_flags
+from lerobot.robots import RobotConfig
 from lerobot_robot_ft import NetFTEmulator, SensorError, StaleReading, WithFTSensor, WithFTSensorConfig
-
-WRENCH = np.array([1.5, -2.25, -10.0, 0.125, -0.5, 0.03])
-CONTACT = np.array([0.0, 0.0, -4.0, 0.0, 0.2, 0.0])
-NAMES = ["force.fx", "force.fy", "force.fz", "force.tx", "force.ty", "force.tz"]
-
-
-@dataclass
-class Flags:
-    robot: RobotConfig
-
-
-def robot_from_flags(device: NetFTEmulator, tmp_path, *flags: str) -> WithFTSensor:
-    """As ``lerobot-record --robot.type=with_ft_sensor ...`` builds it."""
-    args = [
-        "--robot.type=with_ft_sensor", f"--robot.calibration_dir={tmp_path}", "--robot.robot.type=fake_arm",
-        f"--robot.robot.calibration_dir={tmp_path}", "--robot.sensor.type=netft",
-        f"--robot.sensor.host={device.host}", f"--robot.sensor.port={device.port}", "--robot.tare_samples=20", *flags,
-    ]  # fmt: skip
-    robot = make_robot_from_config(draccus.parse(Flags, args=args).robot)
-    assert isinstance(robot, WithFTSensor)
-    return robot
 
 
 def wait_for(predicate, timeout: float = 2.0) -> None:
