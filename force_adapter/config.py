@@ -34,7 +34,8 @@ class ConfigError(Exception):
 
 @dataclass(frozen=True)
 class HostSpec:
-    """What a host policy tells the adapter about itself: the widths FVLMoE connects and the chunk size.
+    """What a host policy tells the adapter about itself: the widths FVLMoE connects and its horizon
+    (the action chunk's length, FVLMoE's number of guidance tokens).
 
     Whether a policy can take a fusion at all (room for the force in its state, say) is its host's
     rule, checked when the host attaches.
@@ -42,7 +43,7 @@ class HostSpec:
 
     vlm_width: int
     expert_width: int
-    chunk_size: int
+    horizon: int
 
 
 @dataclass
@@ -178,7 +179,7 @@ class ForceAdapterConfig:
 
     def resolve(self, host: HostSpec) -> ForceAdapterConfig:
         """Fill host-dependent fields from `host`; raise if an explicit value disagrees with it."""
-        values = {"vlm_width": host.vlm_width, "expert_width": host.expert_width, "horizon": host.chunk_size}
+        values = {"vlm_width": host.vlm_width, "expert_width": host.expert_width, "horizon": host.horizon}
         for name, expected in values.items():
             given = getattr(self, name)
             if given is not None and given != expected:

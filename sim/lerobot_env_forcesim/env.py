@@ -86,12 +86,11 @@ class ForceSimEnv(gym.Env):
         self.control_hz = control_hz
         self.metadata = {**self.metadata, "render_fps": control_hz}
         self.sensor_model = sensor or SensorModel()
-        self.model = build_model(self.task.tool(), self.task.objects(), image_size, self.task.assets())
+        self.model = build_model(self.task.tool(), self.task.objects(), image_size)
         self.data = mujoco.MjData(self.model)
         self.substeps = round(1.0 / (control_hz * self.model.opt.timestep))
         self.controller = CartesianImpedance(self.model, "tcp", Q_HOME)
         self._tcp = self.model.site("tcp").id
-        self._ft_site = self.model.site("ft_site").id
         self._ft_adr = self.model.sensor("ft_force").adr[0], self.model.sensor("ft_torque").adr[0]
         self._ctrl_range = self.model.actuator_ctrlrange[:7].copy()
         self.cameras = tuple(cameras)
@@ -161,9 +160,7 @@ class ForceSimEnv(gym.Env):
         blew_up = any(self.data.warning[w].number for w in BLOW_UP_WARNINGS)  # MuJoCo then resets the state
         unstable = blew_up or not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
         if not unstable:
-            tared = mean - self._wrench.tare
-            rotation = self.data.site_xmat[self._ft_site].reshape(3, 3)
-            view = StepView(self.data.site_xpos[self._tcp].copy(), -rotation @ tared[:3], tared, self.data.time)
+            view = StepView(self.data.site_xpos[self._tcp].copy(), mean - self._wrench.tare)
             self.task.record_wrench(view)
             self.task.update(self.model, self.data, view)
         # Python bools: a numpy bool in info makes gymnasium's vector envs pad the other envs with None,

@@ -31,9 +31,7 @@ def occluder(center_z: float, half_height: float) -> ET.Element:
     return body
 
 
-def build_model(
-    tool: ET.Element, objects: list[ET.Element], image_size: int, extra_assets: list[ET.Element] = ()
-) -> mujoco.MjModel:
+def build_model(tool: ET.Element, objects: list[ET.Element], image_size: int) -> mujoco.MjModel:
     """Compile the scene with ``tool`` (a ``<body name="tool">`` whose site ``tcp`` is its tip) and ``objects``."""
     sensor = ET.Element("body", {"name": "ft_sensor"})
     sub(sensor, "site", name="ft_site", size=0.005)
@@ -64,8 +62,6 @@ def build_model(
         rgb2=(0.3, 0.35, 0.4),
     )
     sub(asset, "material", name="grid", texture="grid", texrepeat=(4, 4))
-    for element in extra_assets:
-        asset.append(element)
 
     world = root.find("worldbody")
     sub(world, "light", pos=(0.5, 0, 1.5), dir=(0, 0, -1), diffuse=(0.7, 0.7, 0.7), castshadow="false")

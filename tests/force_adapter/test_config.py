@@ -2,7 +2,7 @@ import pytest
 
 from force_adapter import ConfigError, ForceAdapterConfig, HostSpec
 
-HOST = HostSpec(vlm_width=2048, expert_width=1024, chunk_size=50)
+HOST = HostSpec(vlm_width=2048, expert_width=1024, horizon=50)
 
 
 def test_defaults_follow_the_paper():

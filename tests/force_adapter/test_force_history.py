@@ -7,7 +7,7 @@ import torch
 from force_adapter import ConfigError, ForceAdapterConfig, FVLMoE, HostSpec
 from force_adapter.force_history import ForceHistory
 
-HOST = HostSpec(vlm_width=16, expert_width=8, chunk_size=4)
+HOST = HostSpec(vlm_width=16, expert_width=8, horizon=4)
 
 
 def test_the_first_reading_fills_the_window_and_each_push_shifts_it():

@@ -5,7 +5,7 @@ import torch
 
 from force_adapter import ForceAdapterConfig, ForceToken, HostSpec
 
-HOST = HostSpec(vlm_width=16, expert_width=8, chunk_size=4)
+HOST = HostSpec(vlm_width=16, expert_width=8, horizon=4)
 
 
 def token_for(fusion: str, **options) -> ForceToken:

@@ -10,7 +10,7 @@ from force_adapter.config import HostSpec
 from force_adapter.fusions import FUSIONS, MODEL_ENTRIES, FusionName, fusions_where
 from force_adapter.wrap import build_adapter
 
-SPEC = HostSpec(vlm_width=16, expert_width=8, chunk_size=4)
+SPEC = HostSpec(vlm_width=16, expert_width=8, horizon=4)
 
 
 def test_the_config_takes_exactly_the_tables_fusions_and_its_help_names_each():

@@ -29,5 +29,5 @@ class SmolVLAHost(LeRobotHost):
         return HostSpec(
             vlm_width=backbone.config.text_config.hidden_size,
             expert_width=backbone.expert_hidden_size,
-            chunk_size=policy.config.chunk_size,
+            horizon=policy.config.chunk_size,
         )

@@ -15,9 +15,7 @@ class StepView:
     """What a task sees after each control step (world frame; force on the tool, N)."""
 
     tcp_pos: np.ndarray
-    contact_force: np.ndarray  # [3] force the environment exerts on the tool, from the exact sensor wrench
     wrench: np.ndarray  # [6] the tared exact mean wrench in the sensor frame
-    time: float
 
 
 CONTACT_FORCE = 1.0  # N: a step whose contact force exceeds this counts as in contact
@@ -66,9 +64,6 @@ class Task(abc.ABC):
     @abc.abstractmethod
     def objects(self) -> list[ET.Element]:
         """Bodies added to the world (placed at reset through mocap bodies or joints)."""
-
-    def assets(self) -> list[ET.Element]:
-        return []
 
     @abc.abstractmethod
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:

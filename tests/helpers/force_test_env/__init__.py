@@ -1,4 +1,4 @@
-"""A minimal LeRobot env with a force reading, for `lerobot-eval` until the simulator exists.
+"""A minimal LeRobot env with a force reading: what `lerobot-eval` runs in the plugin's tests, in a second.
 
 ``--env.type=force_test --env.task=Press-v0 --env.discover_packages_path=force_test_env``:
 observations ``pixels/front`` (56 px), ``agent_pos`` (4) and ``force`` (6, reaching the policy as

@@ -100,7 +100,7 @@ def paligemma_spec(policy: nn.Module) -> HostSpec:
     return HostSpec(
         vlm_width=backbone.paligemma.config.text_config.hidden_size,
         expert_width=backbone.gemma_expert.config.hidden_size,
-        chunk_size=policy.config.chunk_size,
+        horizon=policy.config.chunk_size,
     )
 
 
