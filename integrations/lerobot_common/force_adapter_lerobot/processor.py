@@ -19,6 +19,8 @@ from lerobot.configs.types import NormalizationMode
 from lerobot.processor import (
     AbsoluteActionsProcessorStep,
     ObservationProcessorStep,
+    PolicyAction,
+    PolicyProcessorPipeline,
     ProcessorStepRegistry,
     RelativeActionsProcessorStep,
     TokenizerProcessorStep,
@@ -30,6 +32,11 @@ from lerobot.utils.constants import OBS_STATE
 from force_adapter import ConfigError
 
 from .weights import looks_local
+
+# A host's (preprocessor, postprocessor), as LeRobot's ``make_<policy>_pre_post_processors`` return them.
+Processors = tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]], PolicyProcessorPipeline[PolicyAction, PolicyAction]
+]
 
 logger = logging.getLogger(__name__)
 REQUIRED_STATS = {

@@ -8,17 +8,14 @@ the prompt with ``config.tokenizer`` (PaliGemma's by default, as pi0; a local fo
 
 from __future__ import annotations
 
-from typing import Any
-
 import torch
 from lerobot.policies.pi0.processor_pi0 import Pi0NewLineProcessor
 from lerobot.processor import (
-    PolicyAction,
-    PolicyProcessorPipeline,
     make_policy_processor_pipelines,
 )
 
 from force_adapter_lerobot.processor import (
+    Processors,
     force_processor_steps,
     prompt_tokenizer,
     relative_action_steps,
@@ -30,10 +27,7 @@ from .configuration_pi0_force import PI0ForceConfig
 def make_pi0_force_pre_post_processors(
     config: PI0ForceConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
-) -> tuple[
-    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
-    PolicyProcessorPipeline[PolicyAction, PolicyAction],
-]:
+) -> Processors:
     """pi0's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force, steps = force_processor_steps(config, dataset_stats)
     relative, absolute = relative_action_steps(config)

@@ -9,18 +9,15 @@ The prompt is tokenized with ``config.tokenizer`` (PaliGemma's by default; a loc
 
 from __future__ import annotations
 
-from typing import Any
-
 import torch
 from lerobot.policies.pi05.processor_pi05 import Pi05PrepareStateTokenizerProcessorStep
 from lerobot.processor import (
-    PolicyAction,
-    PolicyProcessorPipeline,
     make_policy_processor_pipelines,
 )
 
 from force_adapter_lerobot.processor import (
     ForceIntoStateProcessorStep,
+    Processors,
     force_processor_steps,
     prompt_tokenizer,
     relative_action_steps,
@@ -32,10 +29,7 @@ from .configuration_pi05_force import PI05ForceConfig
 def make_pi05_force_pre_post_processors(
     config: PI05ForceConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
-) -> tuple[
-    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
-    PolicyProcessorPipeline[PolicyAction, PolicyAction],
-]:
+) -> Processors:
     """pi05's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force, steps = force_processor_steps(config, dataset_stats)
     relative, absolute = relative_action_steps(config)

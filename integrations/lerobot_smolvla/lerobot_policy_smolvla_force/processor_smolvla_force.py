@@ -7,17 +7,13 @@ prompt is tokenized with ``config.tokenizer`` (SmolVLM2's by default; a local fo
 
 from __future__ import annotations
 
-from typing import Any
-
 import torch
 from lerobot.processor import (
     NewLineTaskProcessorStep,
-    PolicyAction,
-    PolicyProcessorPipeline,
     make_policy_processor_pipelines,
 )
 
-from force_adapter_lerobot.processor import force_processor_steps, prompt_tokenizer
+from force_adapter_lerobot.processor import Processors, force_processor_steps, prompt_tokenizer
 
 from .configuration_smolvla_force import SmolVLAForceConfig
 
@@ -25,10 +21,7 @@ from .configuration_smolvla_force import SmolVLAForceConfig
 def make_smolvla_force_pre_post_processors(
     config: SmolVLAForceConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
-) -> tuple[
-    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
-    PolicyProcessorPipeline[PolicyAction, PolicyAction],
-]:
+) -> Processors:
     """SmolVLA's pre/post-processors for ``config`` with its tokenizer; ``dataset_stats`` must cover the force."""
     force, steps = force_processor_steps(config, dataset_stats)
     return make_policy_processor_pipelines(
