@@ -1,11 +1,12 @@
-"""wrap_policy on LeRobot's pi0: equivalence, gradients, inference, injection points, checkpointing."""
+"""wrap_policy on LeRobot's pi0, inside its modules: equivalence with a missing camera, the split pass's
+gradients, where the guidance enters, gradient checkpointing, the state with the force (what every host
+does: `tests/integrations/lerobot_common/test_force_aware.py`)."""
 
 import pytest
 import torch
-from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
 from tiny_hosts import seeded
 
-from force_adapter import ForceAdapterConfig, unwrap_policy, wrap_policy
+from force_adapter import ForceAdapterConfig, wrap_policy
 
 NONZERO = ForceAdapterConfig(zero_init_output=False)
 
@@ -102,19 +103,6 @@ def test_suffix_embeddings_injection_adds_guidance_to_the_action_tokens(make_pol
     torch.testing.assert_close(delta[:, 1:], guidance, rtol=1e-5, atol=1e-6)
 
 
-def test_expert_output_injection_adds_guidance_before_the_action_projection(make_policy, make_batch):
-    base = make_policy()
-    wrapped = wrap_policy(make_policy(), ForceAdapterConfig(injection="expert_output", zero_init_output=False))
-    batch = make_batch()
-    seen_base, seen_wrapped = [], []
-    _capture_input(base.model.action_out_proj, seen_base)
-    _capture_input(wrapped.model.action_out_proj, seen_wrapped)
-    seeded(lambda: base.forward(batch))
-    seeded(lambda: wrapped.forward(batch))
-    guidance = wrapped.adapter_output().guidance
-    torch.testing.assert_close(seen_wrapped[0] - seen_base[0], guidance, rtol=1e-5, atol=1e-6)
-
-
 @pytest.mark.parametrize("injection", ["suffix_embeddings", "expert_output"])
 def test_gradient_checkpointing_gives_the_same_loss_and_gradients(make_policy, make_batch, injection):
     config = ForceAdapterConfig(injection=injection, zero_init_output=False)
@@ -135,23 +123,6 @@ def test_gradient_checkpointing_gives_the_same_loss_and_gradients(make_policy, m
             torch.testing.assert_close(param.grad, grads[name].grad, rtol=1e-4, atol=1e-6, msg=name)
 
 
-@pytest.mark.parametrize("fusion", ["fvlmoe", "moe_before_vlm"])
-def test_auxiliary_losses_are_added_to_the_loss_and_reported(make_policy, make_batch, fusion):
-    config = ForceAdapterConfig(
-        fusion=fusion, load_balance_coef=0.01, router_z_loss_coef=0.001, zero_init_output=False, num_experts=2
-    )
-    policy = wrap_policy(make_policy(), config)
-    loss, info = seeded(lambda: policy.forward(make_batch()))
-    out = policy.adapter_output()
-    assert out.load_balance_loss.item() > 0 and out.router_z_loss.item() > 0
-    assert loss.item() == pytest.approx(info["action_loss"] + out.aux_loss.item(), rel=1e-6)
-    assert info["loss"] == pytest.approx(loss.item())
-    assert info["force_adapter/load_balance_loss"] == pytest.approx(out.load_balance_loss.item())
-    assert info["force_adapter/router_z_loss"] == pytest.approx(out.router_z_loss.item())
-    per_sample, _ = seeded(lambda: policy.forward(make_batch(), reduction="none"))
-    assert per_sample.shape == (3,)
-
-
 def test_state_concat_appends_the_force_to_the_state(make_policy, make_batch):
     policy = wrap_policy(make_policy(), ForceAdapterConfig(fusion="state_concat"))
     assert not hasattr(policy.model, "force_adapter")
@@ -167,23 +138,6 @@ def test_state_concat_appends_the_force_to_the_state(make_policy, make_batch):
     assert (a - b).abs().max() > 1e-4
 
 
-def test_unwrap_restores_the_original_policy(make_policy, make_batch):
-    policy = make_policy()
-    keys = set(policy.state_dict())
-    batch = make_batch()
-    before = seeded(lambda: policy.predict_action_chunk(batch))
-    wrap_policy(policy, NONZERO)
-    assert isinstance(policy, SizedPI0Policy) and type(policy) is not SizedPI0Policy
-    assert {k for k in policy.state_dict() if k not in keys} == {
-        k for k in policy.state_dict() if k.startswith("model.force_adapter.")
-    }
-    assert not torch.equal(seeded(lambda: policy.predict_action_chunk(batch)), before)
-    unwrap_policy(policy)
-    assert type(policy) is SizedPI0Policy and type(policy.model).__name__ == "SizedPI0Pytorch"
-    assert set(policy.state_dict()) == keys
-    assert torch.equal(seeded(lambda: policy.predict_action_chunk(batch)), before)
-
-
 @pytest.mark.parametrize("vlm_gradient", [True, False])
 def test_vlm_gradient_controls_the_path_through_the_vlm_output(make_policy, make_batch, vlm_gradient):
     policy = wrap_policy(make_policy(), ForceAdapterConfig(zero_init_output=False, vlm_gradient=vlm_gradient))
@@ -193,13 +147,3 @@ def test_vlm_gradient_controls_the_path_through_the_vlm_output(make_policy, make
     assert (final_norm_grad is not None and final_norm_grad.abs().sum() > 0) == vlm_gradient
     assert vlm.layers[-1].self_attn.k_proj.weight.grad.abs().sum() > 0  # keys/values: trained either way
     assert policy.model.force_adapter.attn.k_proj.weight.grad.abs().sum() > 0
-
-
-def test_wraps_a_pretrained_policy_loaded_with_lerobot(make_policy, make_batch, tmp_path):
-    trained = make_policy(seed=3)
-    trained.save_pretrained(tmp_path)
-    pretrained = SizedPI0Policy.from_pretrained(tmp_path)
-    batch = make_batch()
-    expected = seeded(lambda: trained.eval().predict_action_chunk(batch))
-    wrap_policy(pretrained)
-    assert torch.equal(seeded(lambda: pretrained.predict_action_chunk(batch)), expected)

@@ -1,4 +1,4 @@
-"""force_adapter.lora on a wrapped tiny pi0: what trains, what is saved, strict reload, merge."""
+"""force_adapter.lora on a wrapped tiny policy of every host: what trains, what is saved, strict reload, merge."""
 
 import pytest
 import torch
@@ -9,6 +9,10 @@ from force_adapter import ForceAdapterConfig, wrap_policy
 from force_adapter.lora import apply_lora, load_lora, lora_config, merge_lora, save_lora
 
 ADAPTER = ForceAdapterConfig(num_experts=3)
+# The transformers LoRA reaches by default: pi0's and pi05's VLM and expert; SmolVLA's expert only, as
+# SmolVLA trains (its VLM stays frozen by default).
+TRANSFORMERS_TRAINED = {"pi0": ("gemma_expert", "language_model"), "pi05": ("gemma_expert", "language_model"),
+                        "smolvla": ("lm_expert",)}  # fmt: skip
 
 
 def train_a_little(model, batch, steps: int = 3) -> None:
@@ -22,15 +26,15 @@ def train_a_little(model, batch, steps: int = 3) -> None:
     model.eval()
 
 
-def test_only_lora_and_the_whole_adapter_train(make_policy):
+def test_only_lora_and_the_whole_adapter_train(make_policy, host):
     model = apply_lora(wrap_policy(make_policy(), ADAPTER), r=4)
     trainable = {name for name, p in model.named_parameters() if p.requires_grad}
     adapter = {n for n in trainable if ".force_adapter.modules_to_save." in n}
     lora = {n for n in trainable if ".lora_" in n}
     assert trainable == adapter | lora
     assert len(adapter) == len(list(model.base_model.model.model.force_adapter.original_module.parameters()))
-    assert any(".gemma_expert." in n for n in lora) and any(".language_model." in n for n in lora)
-    assert not any("vision_tower" in n or ".force_adapter." in n for n in lora)
+    assert all(any(f".{part}." in n for n in lora) for part in TRANSFORMERS_TRAINED[host])
+    assert not any("vision" in n or ".force_adapter." in n for n in lora)
 
 
 def test_the_adapter_stays_trained_when_the_user_lists_other_modules(make_policy):
