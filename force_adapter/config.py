@@ -107,6 +107,14 @@ class ForceAdapterConfig:
             "position per reading) or 'summary' (one token, Linear(K * f -> d) of them all)."
         },
     )
+    flow_samples: int = field(
+        default=1,
+        metadata={
+            "help": "Flow-matching samples (noise and time) per training example: the prefix (the VLM over the "
+            "cameras and the prompt, most of a step's cost) runs once and the action expert once a sample; the "
+            "loss is their mean. 1: the base policy's one sample."
+        },
+    )
     future_force_coef: float = field(
         default=0.0,
         metadata={
@@ -121,7 +129,7 @@ class ForceAdapterConfig:
         _check_choice("force_history_tokens", self.force_history_tokens, HISTORY_TOKENS)
         if not isinstance(self.force_key, str) or not self.force_key:
             raise ConfigError(f"force_key must be a non-empty string, got {self.force_key!r}")
-        for name in ("force_dim", "num_heads", "num_experts", "top_k", "force_history"):
+        for name in ("force_dim", "num_heads", "num_experts", "top_k", "force_history", "flow_samples"):
             check_positive_int(name, getattr(self, name))
         for name in ("vlm_width", "expert_width", "horizon", "head_dim", "expert_hidden"):
             if getattr(self, name) is not None:

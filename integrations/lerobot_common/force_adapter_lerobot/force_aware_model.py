@@ -33,7 +33,7 @@ from torch import Tensor
 
 from force_adapter import ForceAdapterConfig, ForceTokenOutput, FVLMoEOutput
 
-from .seams import SEAMS, Masked, Seam
+from .seams import PASS_THROUGH, SEAMS, Masked, Seam
 
 ADAPTER_ATTR = "force_adapter"  # state-dict prefix: "model.force_adapter."
 
@@ -78,7 +78,7 @@ class ForceAwareModel:
 
     @property
     def seam(self) -> Seam:
-        return SEAMS[self.force_adapter_config.fusion_spec.enters]
+        return SEAMS.get(self.force_adapter_config.fusion_spec.enters, PASS_THROUGH)
 
     # A host's hooks, where its model differs; the defaults fit LeRobot's pi0, pi05 and SmolVLA.
 
@@ -131,12 +131,20 @@ class ForceAwareModel:
         prefix_mask: Tensor | None = None,
     ) -> Tensor:
         """The training loss per element [b, H, A], as the base's ``forward``; with training-time RTC
-        (``prefix_mask`` [b, H]) the clean prefix actions get the clean time."""
-        x_t, u_t, model_time = make_flow_matching_inputs(
-            actions, noise, time, convention=FlowConvention.NOISE_AT_ONE, prefix_mask=prefix_mask
-        )
-        v_t = self._velocity(x_t, model_time, self._prefix_pass(prefix), suffix)
-        return F.mse_loss(u_t, v_t, reduction="none")
+        (``prefix_mask`` [b, H]) the clean prefix actions get the clean time. With ``flow_samples`` = n
+        the prefix runs once and the expert for ``noise``/``time`` and n - 1 more draws; the loss is the
+        mean of the n."""
+        prefix_pass = self._prefix_pass(prefix)
+        losses = []
+        for sample in range(self.force_adapter_config.flow_samples):
+            if sample:
+                noise = self.sample_noise(actions.shape, actions.device)
+                time = self.sample_time(actions.shape[0], actions.device)
+            x_t, u_t, model_time = make_flow_matching_inputs(
+                actions, noise, time, convention=FlowConvention.NOISE_AT_ONE, prefix_mask=prefix_mask
+            )
+            losses.append(F.mse_loss(u_t, self._velocity(x_t, model_time, prefix_pass, suffix), reduction="none"))
+        return losses[0] if len(losses) == 1 else torch.stack(losses).mean(dim=0)
 
     def _chunk_noise(self, noise: Tensor | None, like: Tensor) -> Tensor:
         """The initial noise [b, H, A] of a chunk: ``noise`` on ``like``'s device, or a fresh draw."""
@@ -179,7 +187,10 @@ class ForceAwareModel:
             hard_prefix_mask=hard_prefix_mask,
         )
 
-    def _force_reading(self) -> Tensor:
+    def _force_reading(self) -> Tensor | None:
+        """This call's force; None for a fusion whose force does not enter the model."""
+        if not self.force_adapter_config.fusion_spec.model_reads_force:
+            return None
         if self.force_channel.reading is None:
             raise RuntimeError(
                 f"the force-aware model {type(self).__name__} was called without a force reading; call the policy "

@@ -1,8 +1,9 @@
 """`LeRobotHost`: the `PolicyHost` skeleton for LeRobot's flow-matching policies.
 
 Wrapping swaps the policy's class for ``ForceAware<Policy>`` (the host's policy mixin placed before
-it) and, when the model takes the force (FVLMoE, a force token), the inner model's for
-``ForceAware<Model>``, attaching the adapter at ``model.force_adapter``; unwrapping restores both classes and removes what was added. A host
+it) and, when the model takes the force (FVLMoE, a force token) or trains on several flow samples, the
+inner model's for ``ForceAware<Model>`` (the template), attaching the adapter at ``model.force_adapter``;
+unwrapping restores both classes and removes what was added. A host
 subclass names its classes and modules and says how to read its sizes (`spec`).
 """
 
@@ -88,8 +89,8 @@ class LeRobotHost:
         self.check_policy(policy)
         self.check_fusion(policy, config)
         if adapter is not None:  # FVLMoE or a force token: the model takes the force
-            parameter = next(model.parameters())
-            model.add_module(ADAPTER_ATTR, adapter.to(parameter.device))
+            model.add_module(ADAPTER_ATTR, adapter.to(next(model.parameters()).device))
+        if adapter is not None or config.flow_samples > 1:  # the template's split pass runs
             model.force_adapter_config = config
             model.force_channel = ForceChannel()
             with compiled_again(model, policy.config):
@@ -120,7 +121,8 @@ class LeRobotHost:
     def detach(self, policy: nn.Module) -> None:
         model = policy.model
         if isinstance(model, self.model_mixin):
-            delattr(model, ADAPTER_ATTR)
+            if hasattr(model, ADAPTER_ATTR):
+                delattr(model, ADAPTER_ATTR)
             del model.force_adapter_config, model.force_channel
             with compiled_again(model, policy.config):
                 model.__class__ = model.force_base_class

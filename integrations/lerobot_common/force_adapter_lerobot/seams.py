@@ -89,6 +89,8 @@ class SuffixForceToken(Seam):
         return with_token(*suffix, guidance, at_start=True)
 
 
+PASS_THROUGH = Seam()  # a fusion whose force does not enter the model, which runs the template for its training options
+
 SEAMS: dict[Entry, Seam] = {  # one for each of `force_adapter.fusions.MODEL_ENTRIES`
     "guidance": FVLMoEGuidance(),
     "prefix_token": PrefixForceToken(),
