@@ -55,3 +55,86 @@ def test_sensor_model_noise_drift_and_saturation():
 def test_bad_sensor_settings_are_refused(field):
     with pytest.raises(ValueError, match=f"SensorModel.{field} must be"):
         SensorModel(**{field: -1.0})
+
+
+def fault_only(**fault) -> SensorModel:
+    """A sensor with no noise, drift or saturation, and ``fault``."""
+    return SensorModel(0.0, 0.0, 0.0, 0.0, 1e9, 1e9, **fault)
+
+
+def episodes(model: SensorModel, wrenches: np.ndarray, count: int, seed: int = 0) -> np.ndarray:
+    """The readings [count, steps, 6] of ``count`` episodes (a reset each) of the exact wrenches [steps, 6]."""
+    sensor = WrenchSensor(model, np.random.default_rng(seed))
+    out = []
+    for _ in range(count):
+        sensor.reset(np.zeros(6))
+        out.append([sensor.read(w) for w in wrenches])
+    return np.asarray(out)
+
+
+def test_an_offset_the_tare_missed_is_constant_in_an_episode_and_uniform_within_its_bound():
+    readings = episodes(fault_only(force_offset=2.0, torque_offset=0.1), np.zeros((5, 6)), count=4000)
+    assert (readings == readings[:, :1]).all()  # constant through each episode
+    offsets = readings[:, 0]
+    assert np.abs(offsets[:, :3]).max() <= 2.0 and np.abs(offsets[:, 3:]).max() <= 0.1
+    np.testing.assert_allclose(offsets[:, :3].std(axis=0), 2.0 / np.sqrt(3), rtol=0.05)  # U(-b, b)
+    np.testing.assert_allclose(offsets[:, 3:].std(axis=0), 0.1 / np.sqrt(3), rtol=0.05)
+    np.testing.assert_allclose(offsets.mean(axis=0), 0.0, atol=0.06)
+
+
+def test_a_calibration_error_scales_each_axis_by_a_gain_drawn_per_episode():
+    wrench = np.array([10.0, -4.0, 20.0, 1.0, -0.5, 0.2])
+    readings = episodes(fault_only(scale_error=0.05), np.tile(wrench, (3, 1)), count=3000)
+    gains = readings / wrench
+    assert (np.abs(gains - gains[:, :1]) < 1e-6).all()  # one gain per axis and episode
+    assert np.abs(gains - 1).max() <= 0.05 + 1e-6
+    np.testing.assert_allclose(gains[:, 0].std(axis=0), 0.05 / np.sqrt(3), rtol=0.06)
+
+
+def test_a_delay_of_k_periods_gives_the_reading_of_k_periods_ago():
+    wrenches = np.arange(12, dtype=float)[:, None] * np.ones(6)
+    readings = episodes(fault_only(delay_steps=3), wrenches, count=2)
+    np.testing.assert_array_equal(readings[:, 3:, 0], np.broadcast_to(wrenches[:-3, 0], (2, 9)))
+    np.testing.assert_array_equal(readings[:, :3, 0], 0.0)  # the episode's first reading until the stream catches up
+
+
+def test_a_dropout_holds_the_last_reading_for_its_length_at_its_rate():
+    steps, length, rate = 4000, 3, 0.05
+    wrenches = np.arange(steps, dtype=float)[:, None] * np.ones(6)  # every period a new value
+    readings = episodes(fault_only(dropout_rate=rate, dropout_steps=length), wrenches, count=1)[0, :, 0]
+    held = np.r_[False, readings[1:] == readings[:-1]]
+    starts = np.flatnonzero(held & ~np.r_[False, held[:-1]])
+    runs = [int(np.argmin(held[s:])) if not held[s:].all() else steps - s for s in starts]
+    assert set(runs[:-1]) <= {length, 2 * length, 3 * length}  # back-to-back dropouts join
+    assert np.mean([r == length for r in runs]) > 0.8
+    chances = steps - held.sum()  # periods in which a dropout could start
+    np.testing.assert_allclose(held.sum() / length / chances, rate, rtol=0.2)
+    assert (readings[~held] == wrenches[~held, 0]).all()  # otherwise the current reading
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [("scale_error", 1.0, r"in \[0, 1\)"), ("dropout_rate", 1.5, r"in \[0, 1\]"), ("delay_steps", -1, "an int >= 0"),
+     ("dropout_steps", 0, "an int >= 1"), ("force_offset", float("nan"), ">= 0"), ("delay_steps", 1.5, "an int >= 0")],
+)  # fmt: skip
+def test_bad_fault_settings_are_refused_naming_the_field(field, value, message):
+    with pytest.raises(ValueError, match=rf"SensorModel.{field} must be {message}, got"):
+        SensorModel(**{field: value})
+
+
+def test_faults_left_off_leave_the_readings_as_they_were():
+    wrenches = np.random.default_rng(3).normal(size=(50, 6))
+    default = episodes(SensorModel(), wrenches, count=3, seed=7)
+    explicit = episodes(SensorModel(force_offset=0.0, scale_error=0.0, delay_steps=0, dropout_rate=0.0), wrenches, 3, 7)
+    np.testing.assert_array_equal(default, explicit)
+
+
+def test_every_fault_is_a_command_line_flag_of_the_env():
+    import draccus
+    from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
+
+    flags = ["--sensor.force_offset=1.5", "--sensor.torque_offset=0.05", "--sensor.scale_error=0.02",
+             "--sensor.delay_steps=2", "--sensor.dropout_rate=0.01", "--sensor.dropout_steps=4"]  # fmt: skip
+    config = draccus.parse(ForceSimEnvConfig, args=["--task=press_pump", *flags])
+    assert config.sensor == SensorModel(force_offset=1.5, torque_offset=0.05, scale_error=0.02, delay_steps=2,
+                                        dropout_rate=0.01, dropout_steps=4)  # fmt: skip
