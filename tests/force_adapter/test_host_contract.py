@@ -3,7 +3,8 @@
 Claims: a fresh wrap equals the base (loss, actions and every gradient: the split pass is the joint
 pass), the force is read, FVLMoE runs once per chunk, unwrap restores, bad requests and inputs are
 refused, a checkpoint round-trips strictly, LoRA's default targets exist and LoRA round-trips and
-merges. The cases are the toy host's and
+merges, and (host x fusion) every fusion a host declares acts as its row of the fusion table says. The
+cases are the toy host's and
 every ``force_adapter.host_cases`` entry point (one per installed integration), so a new host is
 held to the same claims by installing it.
 """

@@ -1,8 +1,9 @@
 """`ForceAwareModel`: the flow-matching template every host's force-aware inner model is made of.
 
 A host's `LeRobotHost.attach` swaps the policy's inner model for ``ForceAware<Model>``, this mixin
-placed before the model's class, and attaches the adapter at ``model.force_adapter``. The template
-runs the host's passes apart,
+placed before the model's class, when the model takes the force (attaching the adapter at
+``model.force_adapter``) or trains on several flow samples (``flow_samples``). The template runs the
+host's passes apart,
 
     prefix (VLM, once) -> seam: guidance from [VLM output; force] -> suffix (expert) + guidance,
 
