@@ -57,8 +57,8 @@ class ForceAdapterConfig:
         metadata={
             "help": "How the force reaches the policy: "
             + ", ".join(f"'{f.name}' ({f.summary})" for f in FUSIONS.values())
-            + ". An added token takes attention from the others even when it is zero, so a fresh wrap of a "
-            "force-token fusion does not equal its base."
+            + ". A fresh wrap equals its base only with 'fvlmoe' or 'none': an added token takes attention from "
+            "the others even when it is zero, and a force in the state meets the base's weights of its columns."
         },
     )
     injection: Injection = field(
@@ -110,7 +110,7 @@ class ForceAdapterConfig:
     flow_samples: int = field(
         default=1,
         metadata={
-            "help": "Flow-matching samples (noise and time) per training example: the prefix (the VLM over the "
+            "help": "Flow-matching samples (noise and time) per training example, on a LeRobot host: the prefix (the VLM over the "
             "cameras and the prompt, most of a step's cost) runs once and the action expert once a sample; the "
             "loss is their mean. 1: the base policy's one sample."
         },
