@@ -229,10 +229,10 @@ class ForceAwarePolicy:
         unexpected key is an error, never random weights.
         """
         source = str(pretrained_name_or_path)
-        checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if it is absent
+        weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
         config = config or load_config(source, **kwargs)
         adapter_config = ForceAdapterConfig.from_dict(read_json(checkpoint_file(source, FORCE_CONFIG_FILE, **kwargs)))
         base = getattr(cls, "force_base_class", None) or get_policy_class(config.type)
         if issubclass(base, ForceAwarePolicy):  # a registered type, which attaches the adapter itself
             return base.from_pretrained(source, config=config, **kwargs)
-        return load_force_checkpoint(source, wrap_policy(base(config), adapter_config), config.device, **kwargs)
+        return load_force_checkpoint(weights, source, wrap_policy(base(config), adapter_config), config.device)

@@ -67,7 +67,7 @@ class RegisteredForcePolicy:
         (the base checkpoint's statistics would be replaced by the dataset's anyway).
         """
         source = str(pretrained_name_or_path)
-        checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if it is absent
+        weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)  # first: a clear error if absent
         config = config or load_config(source, **kwargs)
         if not isinstance(config, cls.config_class):
             raise TypeError(
@@ -77,7 +77,7 @@ class RegisteredForcePolicy:
             )
         optional = (f"model.{ADAPTER_ATTR}.", f"{RNG_ATTR}.")  # a base checkpoint: a fresh adapter and RNG
         policy = cls(config)
-        load_force_checkpoint(source, policy, config.device, policy.base_state_dict, optional, **kwargs)
+        load_force_checkpoint(weights, source, policy, config.device, policy.base_state_dict, optional)
         policy.loaded_from = source
         if _checkpoint_type(source, kwargs) != cls.name and config.pretrained_path is not None:
             # lerobot-train would next reuse the base checkpoint's saved processors, which know

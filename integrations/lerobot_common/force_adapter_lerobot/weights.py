@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from huggingface_hub import hf_hub_download
-from huggingface_hub.constants import CONFIG_NAME, SAFETENSORS_SINGLE_FILE
+from huggingface_hub.constants import CONFIG_NAME
 from lerobot.configs import PreTrainedConfig
 from safetensors import SafetensorError
 from safetensors.torch import load_file
@@ -119,17 +119,16 @@ def load_strict(
 
 
 def load_force_checkpoint(
+    weights: Path,
     source: str,
     policy: nn.Module,
     device: str,
     state_dict: Callable[[Path], dict[str, Tensor]] = read_weights,
     optional_prefixes: tuple[str, ...] = (),
-    **kwargs,
 ) -> nn.Module:
-    """The one loading path of a force-aware checkpoint: ``source``'s ``model.safetensors`` (read by
-    ``state_dict``, which maps a base policy's key names) loaded strictly into the built ``policy``,
-    which is returned on ``device`` in eval mode. ``kwargs``: the hub's download options."""
-    weights = checkpoint_file(source, SAFETENSORS_SINGLE_FILE, **kwargs)
+    """The one loading path of a force-aware checkpoint: its ``weights`` file (``model.safetensors`` of
+    ``source``, read by ``state_dict``, which maps a base policy's key names) loaded strictly into the
+    built ``policy``, which is returned on ``device`` in eval mode."""
     load_strict(policy, state_dict(weights), source, optional_prefixes)
     return policy.to(device).eval()
 

@@ -2,8 +2,9 @@
 
 `force_adapter_lerobot` has the template. SmolVLA-specific: the state is the prefix's last token
 (so the VLM output FVLMoE reads includes it), the suffix is the H action tokens with the time
-mixed in, the suffix attends to the VLM's cache, training batches carry the force with a time axis ([b, 1, f], as SmolVLA's ``observation_delta_indices=[0]`` gives every
-observation), and ``select_action`` computes a chunk without ``predict_action_chunk``.
+mixed in and attends to the VLM's cache, training batches carry the force with a time axis
+([b, 1, f], as SmolVLA's ``observation_delta_indices=[0]`` gives every observation), and
+``select_action`` computes a chunk without ``predict_action_chunk``.
 """
 
 from __future__ import annotations

@@ -1,20 +1,14 @@
-"""Fixtures of tiny random pi0 policies and batches (`lerobot_policy_pi0_force.testing`)."""
+"""Fixtures of tiny random pi0 policies (`tiny_hosts`) and batches."""
 
 import pytest
-import torch
-from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy
-from lerobot_policy_pi0_force.testing import tiny_config
+from tiny_hosts import tiny_policy
 
 from force_adapter_lerobot.testing import tiny_batch
 
 
 @pytest.fixture
 def make_policy():
-    def make(seed: int = 0, **overrides) -> SizedPI0Policy:
-        torch.manual_seed(seed)
-        return SizedPI0Policy(tiny_config(**overrides))
-
-    return make
+    return lambda seed=0, **overrides: tiny_policy("pi0", seed, **overrides)
 
 
 @pytest.fixture
