@@ -13,7 +13,16 @@ from pathlib import Path
 
 from lerobot_env_forcesim.tasks import TASKS
 
-from .plan import FAULT_PREFIX, FORCE_REPLAY, FORCE_ZERO, NOISY_SENSOR, STEP_PREFIX, VARIANT_PREFIX, Plan
+from .plan import (
+    ACTIONS_PREFIX,
+    FAULT_PREFIX,
+    FORCE_REPLAY,
+    FORCE_ZERO,
+    NOISY_SENSOR,
+    STEP_PREFIX,
+    VARIANT_PREFIX,
+    Plan,
+)
 
 BIN = Path(sys.executable).parent  # the console scripts of this environment
 
@@ -211,13 +220,19 @@ def eval_argv(plan: Plan, layout: Layout, task: str, run: str, condition: str, d
         env |= {f"sensor.{name}": value for name, value in plan.eval.fault_conditions()[condition].items()}
     elif condition.startswith(VARIANT_PREFIX):
         env["variant"] = condition.removeprefix(VARIANT_PREFIX)
+    replanning = [f"--policy.n_action_steps={action_steps(condition)}"] if condition.startswith(ACTIONS_PREFIX) else []
     return [
         str(BIN / "lerobot-eval"), f"--policy.path={evaluated_checkpoint(plan, layout, task, run, condition)}",
-        f"--policy.device={device}",
+        f"--policy.device={device}", *replanning,
         *(f"--env.{key}={value}" for key, value in env.items()),
         f"--eval.n_episodes={plan.eval.episodes}", f"--eval.batch_size={plan.eval.batch_size}",
         "--eval.use_async_envs=false", f"--seed={plan.eval.first_seed}", f"--output_dir={folder / 'lerobot'}",
     ]  # fmt: skip
+
+
+def action_steps(condition: str) -> int:
+    """The actions executed per chunk of an ``actions_<k>`` condition."""
+    return int(condition.removeprefix(ACTIONS_PREFIX))
 
 
 def _flat(options: dict[str, object]) -> dict[str, object]:

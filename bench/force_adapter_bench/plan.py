@@ -9,11 +9,12 @@ conditions). Each compared policy is trained once per training seed: its *runs*,
 (the first seed) and ``<policy>_seed<seed>`` (the others); cells and folders are a run's.
 Seeds come in three disjoint ranges: recording's, validation's (where a recipe is chosen) and
 evaluation's (where a claim is measured, once the recipe is fixed); ``[eval] split`` says which of the
-last two a plan's cells meet. ``[eval] curve`` also evaluates earlier checkpoints (a learning curve) and
-``[eval.faults]`` each force-reading policy under sensor faults (a robustness sweep). ``vocabulary`` names more tasks whose instructions the tokenizer learns, so
-that plans with different tasks train on the same token ids and their shared cells are the same runs.
-``[published]`` holds a paper's own success rates for some of the compared policies, which the report
-shows beside the plan's (they change nothing the plan computes).
+last two a plan's cells meet. ``[eval] curve`` also evaluates earlier checkpoints (a learning curve),
+``[eval] action_steps`` the last one replanning after other counts of actions, and ``[eval.faults]`` each
+force-reading policy under sensor faults (a robustness sweep). ``vocabulary`` names more tasks whose
+instructions the tokenizer learns, so that plans with different tasks train on the same token ids and
+their shared cells are the same runs. ``[published]`` holds a paper's own success rates for some of the
+compared policies, which the report shows beside the plan's (they change nothing the plan computes).
 Every key is checked: an unknown key, task, variant or fusion is an error naming it.
 """
 
@@ -38,6 +39,7 @@ VARIANT_PREFIX = "variant_"
 VALIDATION, EVALUATION = "validation", "evaluation"
 STEP_PREFIX = "step_"  # step_<n>: the nominal condition evaluated with the checkpoint of training step n (eval.curve)
 FAULT_PREFIX = "fault_"  # fault_<name>_<severity>: the nominal scene under one sensor fault (eval.faults)
+ACTIONS_PREFIX = "actions_"  # actions_<k>: the nominal condition replanning after k actions (eval.action_steps)
 SEED_SUFFIX = "_seed"  # a run of a later training seed: <policy>_seed<seed>
 
 
@@ -70,6 +72,8 @@ class EvalPlan:
     generalization: bool = False  # every non-default variant of each task
     noisy_sensor: dict[str, float] = field(default_factory=dict)  # --env.sensor.<name>=<value>; empty: skipped
     curve: list[int] = field(default_factory=list)  # earlier checkpoints' steps also evaluated: a learning curve
+    # actions executed per chunk besides the training's n_action_steps, each also evaluated (the same checkpoint)
+    action_steps: list[int] = field(default_factory=list)
     # a robustness sweep: fault name -> its severities, mildest first, each --env.sensor.<name>=<value> options
     faults: dict[str, list[dict[str, float]]] = field(default_factory=dict)
 
@@ -201,6 +205,7 @@ class Plan:
             conditions.append(NOISY_SENSOR)
         if self.reads_force(name):  # a policy that gets no force information meets the faults unchanged
             conditions += list(self.eval.fault_conditions())
+        conditions += [f"{ACTIONS_PREFIX}{k}" for k in self.eval.action_steps]
         return conditions + [f"{STEP_PREFIX}{step}" for step in self.eval.curve]
 
     def cells(self) -> list[tuple[str, str, str]]:
@@ -330,11 +335,17 @@ def _check_policy_configs(plan: Plan) -> None:
     for name in plan.fusions:
         fields_ = {**plan.policy_fields(name), "force_adapter": plan.adapter_options(name), "device": "cpu"}
         try:
-            draccus.decode(config_class, fields_)
+            config = draccus.decode(config_class, fields_)
         except (draccus.utils.DecodingError, ConfigError, ValueError) as error:
             raise ValueError(
                 f"plan: [train.policy] for {name!r} does not make a {plan.policy_type} config: {error}"
             ) from None
+        longer = [k for k in plan.eval.action_steps if k > config.chunk_size]
+        if longer:
+            raise ValueError(
+                f"plan: eval.action_steps {longer} exceed {name!r}'s chunk_size = {config.chunk_size}: a chunk "
+                "holds no more actions"
+            )
 
 
 def _check_keys(where: str, data: dict, known: set[str]) -> None:
@@ -430,6 +441,15 @@ def _validate(plan: Plan) -> None:
             )
     if len(set(plan.eval.curve)) < len(plan.eval.curve):
         raise ValueError(f"plan: eval.curve must not repeat a step, got {plan.eval.curve}")
+    trained = plan.train.policy.get("n_action_steps")
+    for k in plan.eval.action_steps:
+        if not isinstance(k, int) or isinstance(k, bool) or k <= 0 or k == trained:
+            raise ValueError(
+                f"plan: eval.action_steps must be counts of actions > 0 other than [train.policy] n_action_steps "
+                f"= {trained} (its cells are the nominal ones), got {k!r}"
+            )
+    if len(set(plan.eval.action_steps)) < len(plan.eval.action_steps):
+        raise ValueError(f"plan: eval.action_steps must not repeat a count, got {plan.eval.action_steps}")
     later = {run for policy in plan.fusions for run in plan.runs_of(policy)[1:]}
     if later & set(plan.fusions):
         raise ValueError(

@@ -18,7 +18,7 @@ from force_adapter.fusions import FUSIONS
 from .comparisons import render as render_comparisons
 from .machine import describe
 from . import robustness
-from .plan import FAULT_PREFIX, FORCE_REPLAY, FORCE_ZERO, NOMINAL, STEP_PREFIX, VALIDATION, Plan
+from .plan import ACTIONS_PREFIX, FAULT_PREFIX, FORCE_REPLAY, FORCE_ZERO, NOMINAL, STEP_PREFIX, VALIDATION, Plan
 from .pooling import pool_runs, render_seeds
 from .stats import intervals_overlap, wilson_interval
 
@@ -106,6 +106,7 @@ def render_markdown(
     lines += (
         _measures(plan, cells) + _generalization(plan, cells) + robustness.render(plan, cells) + _curves(plan, cells)
     )
+    lines += _action_steps(plan, cells)
     lines += _setup(plan, runs, walls, machine)
     return "\n".join(lines) + "\n"
 
@@ -230,10 +231,8 @@ def _measures(plan: Plan, cells: dict) -> list[str]:
 
 
 def _generalization(plan: Plan, cells: dict) -> list[str]:
-    other = (NOMINAL, FORCE_ZERO, FORCE_REPLAY)
-    columns = sorted(
-        {(t, c) for (t, _, c) in cells if c not in other and not c.startswith((STEP_PREFIX, FAULT_PREFIX))}
-    )
+    other, tabled = (NOMINAL, FORCE_ZERO, FORCE_REPLAY), (STEP_PREFIX, FAULT_PREFIX, ACTIONS_PREFIX)  # own tables
+    columns = sorted({(t, c) for (t, _, c) in cells if c not in other and not c.startswith(tabled)})
     columns = [(t, c) for t in plan.tasks for (tt, c) in columns if tt == t]
     if not columns:
         return []
@@ -269,6 +268,24 @@ def _curves(plan: Plan, cells: dict) -> list[str]:
             row = [f"{rate(points[s][1])} ({points[s][0]:.0f} min)" if s in points else "-" for s in steps]
             lines.append(f"| `{task}` | {policy} | " + " | ".join(row) + " |")
     return [*lines, "", "Minutes: the training's wall time up to the step (its whole time, pro rata by step).", ""]
+
+
+def _action_steps(plan: Plan, cells: dict) -> list[str]:
+    """Success against the actions executed per chunk before replanning, for a plan with ``eval.action_steps``:
+    the same checkpoints, the training's own count being the nominal cells."""
+    if not plan.eval.action_steps:
+        return []
+    trained = plan.train.policy.get("n_action_steps", "the policy's default")
+    counts = sorted([*plan.eval.action_steps, trained] if isinstance(trained, int) else plan.eval.action_steps)
+    condition = {k: NOMINAL if k == trained else f"{ACTIONS_PREFIX}{k}" for k in counts}
+    head = "| task | policy | " + " | ".join(f"k = {k}" for k in counts) + " |"
+    lines = [f"## Actions executed per chunk: the same checkpoints replanning after k actions (trained with {trained})",
+             "", head, "|---|---|" + "---|" * len(counts)]  # fmt: skip
+    for task in plan.tasks:
+        for policy in plan.fusions:
+            row = [rate(cells[key]) if (key := (task, policy, condition[k])) in cells else "-" for k in counts]
+            lines.append(f"| `{task}` | {policy} | " + " | ".join(row) + " |")
+    return [*lines, ""]
 
 
 # Every cell from before cells named their versions ran on the LeRobot that every distribution then pinned.

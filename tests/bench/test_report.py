@@ -221,3 +221,19 @@ def test_the_scripted_experts_are_reference_rows_and_a_baseline_on_the_same_seed
     assert "| the same expert ignoring its sensor | 25% [5-70] | 25.0% [5-70] |" in report
     assert "| exploratory | fvlmoe vs blind_expert | press_pump | nominal | 3/4 vs 1/4 | 2 vs 0 |" in report
     assert len(json.loads((tmp_path / "results.json").read_text())["references"]) == 2
+
+
+def test_actions_per_chunk_are_a_table_of_the_same_checkpoints_beside_the_trained_count():
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n[train.policy]\nn_action_steps = 2\n'
+        "[eval]\nepisodes = 4\nsensitivity = false\naction_steps = [1, 5]\n"
+    )
+    cells = {("press_pump", f, c): cell("press_pump", f, c, k) for f, c, k in (
+        ("none", "nominal", 1), ("none", "actions_1", 2), ("none", "actions_5", 0), ("fvlmoe", "nominal", 3),
+        ("fvlmoe", "actions_5", 4))}  # fmt: skip
+    report = render_markdown(plan, cells, {}, {"cpu": "c", "cores": 2, "python": "3.12"})
+    table = report.split("## Actions executed per chunk")[1]
+    assert "(trained with 2)" in table and "| task | policy | k = 1 | k = 2 | k = 5 |" in table
+    assert "| `press_pump` | none | 50% [15-85] | 25% [5-70] | 0% [0-49] |" in table
+    assert "| `press_pump` | fvlmoe | - | 75% [30-95] | 100% [51-100] |" in table  # actions_1 not evaluated yet
+    assert "Generalization" not in report  # no variant column for them

@@ -202,6 +202,29 @@ def test_a_learning_curve_needs_checkpoints_the_training_saves(curve, message):
         parse_plan(BASE + f"[eval]\ncurve = {curve}\n")
 
 
+def test_actions_per_chunk_are_conditions_of_the_same_checkpoint_replanning_after_k_actions():
+    plan = parse_plan(BASE + "[train.policy]\nchunk_size = 20\nn_action_steps = 2\n[eval]\naction_steps = [1, 10]\n")
+    assert plan.conditions("press_pump", "none") == ["nominal", "actions_1", "actions_10"]
+    argv = commands.eval_argv(plan, LAYOUT, "press_pump", "fvlmoe", "actions_10", "cpu")
+    assert option(argv, "policy.n_action_steps") == "10"
+    assert option(argv, "policy.path") == "/o/train/press_pump/fvlmoe/checkpoints/last/pretrained_model"
+    assert not [a for a in commands.eval_argv(plan, LAYOUT, "press_pump", "fvlmoe", NOMINAL, "cpu") if "n_action" in a]
+
+
+@pytest.mark.parametrize(
+    ("steps", "message"),
+    [
+        ("[2]", r"other than \[train.policy\] n_action_steps = 2 \(its cells are the nominal ones\), got 2"),
+        ("[0]", "eval.action_steps must be counts of actions > 0"),
+        ("[5, 5]", r"eval.action_steps must not repeat a count, got \[5, 5\]"),
+        ("[21]", r"eval.action_steps \[21\] exceed 'none''s chunk_size = 20: a chunk holds no more actions"),
+    ],
+)
+def test_actions_per_chunk_must_fit_a_chunk_and_differ_from_the_trained_count(steps, message):
+    with pytest.raises(ValueError, match=message):
+        parse_plan(BASE + f"[train.policy]\nchunk_size = 20\nn_action_steps = 2\n[eval]\naction_steps = {steps}\n")
+
+
 def test_the_recipe_study_is_the_paper_plans_recipe_on_validation_seeds():
     recipe, paper = load_plan("recipe_steps"), load_plan("paper")
     assert recipe.train == paper.train and recipe.image_size == paper.image_size
