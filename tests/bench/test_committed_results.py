@@ -28,7 +28,17 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
 
 
 @pytest.mark.parametrize(
-    "name", ["paper", "ablations", "hosts_pi05", "hosts_smolvla", "paper_press_pump_fvlmoe", "recipe_steps", "recipe_data"]
+    "name",
+    [
+        "paper",
+        "ablations",
+        "hosts_pi05",
+        "hosts_smolvla",
+        "paper_press_pump_fvlmoe",
+        "recipe_steps",
+        "recipe_data",
+        "recipe_camera",
+    ],
 )
 def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
     committed = RESULTS / name
