@@ -340,6 +340,11 @@ def _check_policy_configs(plan: Plan) -> None:
             raise ValueError(
                 f"plan: [train.policy] for {name!r} does not make a {plan.policy_type} config: {error}"
             ) from None
+        if config.n_action_steps in plan.eval.action_steps:
+            raise ValueError(
+                f"plan: eval.action_steps holds {config.n_action_steps}, {name!r}'s own n_action_steps (its cells "
+                "are the nominal ones): list only other counts"
+            )
         longer = [k for k in plan.eval.action_steps if k > config.chunk_size]
         if longer:
             raise ValueError(
@@ -441,13 +446,9 @@ def _validate(plan: Plan) -> None:
             )
     if len(set(plan.eval.curve)) < len(plan.eval.curve):
         raise ValueError(f"plan: eval.curve must not repeat a step, got {plan.eval.curve}")
-    trained = plan.train.policy.get("n_action_steps")
     for k in plan.eval.action_steps:
-        if not isinstance(k, int) or isinstance(k, bool) or k <= 0 or k == trained:
-            raise ValueError(
-                f"plan: eval.action_steps must be counts of actions > 0 other than [train.policy] n_action_steps "
-                f"= {trained} (its cells are the nominal ones), got {k!r}"
-            )
+        if not isinstance(k, int) or isinstance(k, bool) or k <= 0:
+            raise ValueError(f"plan: eval.action_steps must be counts of actions > 0, got {k!r}")
     if len(set(plan.eval.action_steps)) < len(plan.eval.action_steps):
         raise ValueError(f"plan: eval.action_steps must not repeat a count, got {plan.eval.action_steps}")
     later = {run for policy in plan.fusions for run in plan.runs_of(policy)[1:]}

@@ -272,18 +272,25 @@ def _curves(plan: Plan, cells: dict) -> list[str]:
 
 def _action_steps(plan: Plan, cells: dict) -> list[str]:
     """Success against the actions executed per chunk before replanning, for a plan with ``eval.action_steps``:
-    the same checkpoints, the training's own count being the nominal cells."""
+    the same checkpoints, each policy's own trained count being its nominal cells."""
     if not plan.eval.action_steps:
         return []
-    trained = plan.train.policy.get("n_action_steps", "the policy's default")
-    counts = sorted([*plan.eval.action_steps, trained] if isinstance(trained, int) else plan.eval.action_steps)
-    condition = {k: NOMINAL if k == trained else f"{ACTIONS_PREFIX}{k}" for k in counts}
+    trained = {policy: plan.policy_fields(policy).get("n_action_steps") for policy in plan.fusions}
+    own = sorted({k for k in trained.values() if isinstance(k, int)})
+    counts = sorted({*plan.eval.action_steps, *own})
+    named = ", ".join([*map(str, own), *(["the policy's default"] if None in trained.values() else [])])
+
+    def condition(policy: str, k: int) -> str | None:
+        if k == trained[policy]:
+            return NOMINAL
+        return f"{ACTIONS_PREFIX}{k}" if k in plan.eval.action_steps else None
+
     head = "| task | policy | " + " | ".join(f"k = {k}" for k in counts) + " |"
-    lines = [f"## Actions executed per chunk: the same checkpoints replanning after k actions (trained with {trained})",
+    lines = [f"## Actions executed per chunk: the same checkpoints replanning after k actions (trained with {named})",
              "", head, "|---|---|" + "---|" * len(counts)]  # fmt: skip
     for task in plan.tasks:
         for policy in plan.fusions:
-            row = [rate(cells[key]) if (key := (task, policy, condition[k])) in cells else "-" for k in counts]
+            row = [rate(cells[key]) if (key := (task, policy, condition(policy, k))) in cells else "-" for k in counts]
             lines.append(f"| `{task}` | {policy} | " + " | ".join(row) + " |")
     return [*lines, ""]
 

@@ -237,3 +237,17 @@ def test_actions_per_chunk_are_a_table_of_the_same_checkpoints_beside_the_traine
     assert "| `press_pump` | none | 50% [15-85] | 25% [5-70] | 0% [0-49] |" in table
     assert "| `press_pump` | fvlmoe | - | 75% [30-95] | 100% [51-100] |" in table  # actions_1 not evaluated yet
     assert "Generalization" not in report  # no variant column for them
+
+
+def test_a_variant_trained_with_its_own_count_of_actions_has_its_nominal_cells_under_that_count():
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "long"]\n[train.policy]\nn_action_steps = 2\n'
+        '[variants.long]\nfusion = "none"\npolicy = {n_action_steps = 10}\n'
+        "[eval]\nepisodes = 4\nsensitivity = false\naction_steps = [5]\n"
+    )
+    cells = {("press_pump", f, c): cell("press_pump", f, c, k) for f, c, k in (
+        ("none", "nominal", 1), ("none", "actions_5", 2), ("long", "nominal", 3), ("long", "actions_5", 4))}  # fmt: skip
+    table = render_markdown(plan, cells, {}, {"cpu": "c", "cores": 2, "python": "3.12"}).split("## Actions executed")[1]
+    assert "(trained with 2, 10)" in table and "| task | policy | k = 2 | k = 5 | k = 10 |" in table
+    assert "| `press_pump` | none | 25% [5-70] | 50% [15-85] | - |" in table
+    assert "| `press_pump` | long | - | 100% [51-100] | 75% [30-95] |" in table

@@ -214,8 +214,8 @@ def test_actions_per_chunk_are_conditions_of_the_same_checkpoint_replanning_afte
 @pytest.mark.parametrize(
     ("steps", "message"),
     [
-        ("[2]", r"other than \[train.policy\] n_action_steps = 2 \(its cells are the nominal ones\), got 2"),
-        ("[0]", "eval.action_steps must be counts of actions > 0"),
+        ("[2]", r"eval.action_steps holds 2, 'none''s own n_action_steps \(its cells are the nominal ones\)"),
+        ("[0]", "eval.action_steps must be counts of actions > 0, got 0"),
         ("[5, 5]", r"eval.action_steps must not repeat a count, got \[5, 5\]"),
         ("[21]", r"eval.action_steps \[21\] exceed 'none''s chunk_size = 20: a chunk holds no more actions"),
     ],
@@ -223,6 +223,16 @@ def test_actions_per_chunk_are_conditions_of_the_same_checkpoint_replanning_afte
 def test_actions_per_chunk_must_fit_a_chunk_and_differ_from_the_trained_count(steps, message):
     with pytest.raises(ValueError, match=message):
         parse_plan(BASE + f"[train.policy]\nchunk_size = 20\nn_action_steps = 2\n[eval]\naction_steps = {steps}\n")
+
+
+def test_a_variants_own_trained_count_of_actions_is_its_nominal_one():
+    text = BASE.replace('"fvlmoe"]', '"fvlmoe", "long"]') + (
+        '[variants.long]\nfusion = "none"\npolicy = {n_action_steps = 10}\n'
+        "[train.policy]\nchunk_size = 20\nn_action_steps = 2\n[eval]\naction_steps = STEPS\n"
+    )
+    assert parse_plan(text.replace("STEPS", "[5]")).conditions("press_pump", "long") == ["nominal", "actions_5"]
+    with pytest.raises(ValueError, match=r"holds 10, 'long''s own n_action_steps"):
+        parse_plan(text.replace("STEPS", "[5, 10]"))
 
 
 def test_the_recipe_study_is_the_paper_plans_recipe_on_validation_seeds():
