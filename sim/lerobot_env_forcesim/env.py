@@ -25,7 +25,8 @@ forces, time and the task's measures), which survives evaluation loops that keep
 reward, such as ``lerobot-eval``; ``force_override`` replaces the ``force`` observation (never the
 physics or the metrics) by zeros (``"zero"``) or by the readings of other episodes (a ``.npy`` file
 of [episodes, steps, 6] traces; the episode reset with seed ``s`` gets trace ``s % episodes``), to test
-whether a policy uses the force.
+whether a policy uses the force; ``expert_labels`` (a folder) keeps every step of each seeded episode
+with the action the task's expert would have taken there, whoever drives (`expert_labels.py`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import json
 import os
 import weakref
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import mujoco
@@ -45,6 +47,9 @@ from .scene import TABLE_TOP, WRIST_CAMERAS, build_model
 from .sensor import SensorModel, WrenchSensor
 from .tasks import make_task
 from .tasks.base import StepView, Task
+
+if TYPE_CHECKING:
+    from .expert_labels import EpisodeLabels
 
 ACTION_LIMIT = np.array([0.01, 0.01, 0.01, 0.05, 0.05, 0.05])
 WORKSPACE = (np.array([0.25, -0.35, TABLE_TOP]), np.array([0.8, 0.35, 0.7]))
@@ -74,6 +79,7 @@ class ForceSimEnv(gym.Env):
         metrics_path: str | Path | None = None,
         force_override: str | None = None,
         wrist_camera: str = "legacy",
+        expert_labels: str | Path | None = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
@@ -119,8 +125,9 @@ class ForceSimEnv(gym.Env):
         self.metrics_path = Path(metrics_path) if metrics_path else None
         self.force_override = force_override
         self._override_traces = _load_force_traces(force_override)
+        self._labels = self._episode_labels(expert_labels)
         self._seed: int | None = None
-        self._episode_open = False  # its metrics line is still to be written
+        self._episode_open = False  # its metrics line and labels are still to be written
         self._episode_started = self._closed = False
 
     # -- gymnasium API -------------------------------------------------------------------------
@@ -145,7 +152,10 @@ class ForceSimEnv(gym.Env):
         self._reading = self._wrench.read(mean)
         self.task.start_episode()
         self.steps = 0
-        return self._observation(), {"is_success": False}
+        self._last_observation = self._observation()
+        if self._labels is not None:
+            self._labels.start(self, self._last_observation, seed)
+        return self._last_observation, {"is_success": False}
 
     def step(self, action):
         if self._closed:
@@ -153,6 +163,8 @@ class ForceSimEnv(gym.Env):
         if not self._episode_started:
             raise RuntimeError("step() before reset(): call reset() first")
         action = self._check_action(action)
+        if self._labels is not None:
+            self._labels.keep(self, self._last_observation, action)
         target_pos = np.clip(self.target_pos + action[:3], *WORKSPACE)
         turn = np.zeros(4)
         mujoco.mju_axisAngle2Quat(turn, action[3:] / (np.linalg.norm(action[3:]) or 1.0), np.linalg.norm(action[3:]))
@@ -175,8 +187,9 @@ class ForceSimEnv(gym.Env):
         failed = bool(unstable or self.task.failed())
         info = {"is_success": success, "unstable": unstable, **self.episode_metrics()}
         if success or failed or self.steps >= self.task.max_steps:  # the episode's end (max_steps: its time limit)
-            self._write_metrics(info)
-        return self._observation(), float(success), success or failed, False, info
+            self._close_episode(info)
+        self._last_observation = self._observation()
+        return self._last_observation, float(success), success or failed, False, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -188,11 +201,11 @@ class ForceSimEnv(gym.Env):
         return {camera: self._render(camera) for camera in self.cameras}
 
     def end_episode(self) -> None:
-        """End the episode here, unfinished: its metrics line is written (not a success) if it was not yet.
+        """End the episode here, unfinished: its metrics line and labels are written (not a success) if not yet.
 
         For callers that cut an episode short, as the LeRobot robot does when its episode time runs out.
         """
-        self._write_metrics({"is_success": False, "unstable": False, **self.episode_metrics()})
+        self._close_episode({"is_success": False, "unstable": False, **self.episode_metrics()})
 
     def close(self) -> None:
         self._closed = True
@@ -211,11 +224,15 @@ class ForceSimEnv(gym.Env):
             **m.extra,
         }
 
-    def _write_metrics(self, info: dict) -> None:
-        """Append the episode's line to ``metrics_path`` once, at its first end."""
-        if self.metrics_path is None or not self._episode_open:
+    def _close_episode(self, info: dict) -> None:
+        """Once, at the episode's first end: append its line to ``metrics_path``, write its expert labels."""
+        if not self._episode_open:
             return
         self._episode_open = False
+        if self._labels is not None:
+            self._labels.write(self, info["is_success"])
+        if self.metrics_path is None:
+            return
         line = {"seed": self._seed, "task": self.task.name, "variant": self.task.variant, "steps": self.steps, **info}
         text = json.dumps({k: v.item() if isinstance(v, np.generic) else v for k, v in line.items()}) + "\n"
         with open(self.metrics_path, "a") as file:  # one write: lines of parallel envs never interleave
@@ -223,6 +240,22 @@ class ForceSimEnv(gym.Env):
 
     def perceived_target(self) -> np.ndarray:
         return self.task.perceived_target()
+
+    def _episode_labels(self, folder: str | Path | None) -> EpisodeLabels | None:
+        """The labels' writer for ``expert_labels``: an existing folder; the expert needs the true reading and
+        the cameras' images (what a dataset holds)."""
+        from .expert_labels import EpisodeLabels, ShadowExpert  # here: the experts import this module
+
+        if folder is None:
+            return None
+        if not Path(folder).is_dir():
+            raise ValueError(f"expert_labels must be an existing folder, got {str(folder)!r}")
+        if self.force_override is not None or set(self.cameras) != set(CAMERAS):
+            raise ValueError(
+                f"expert_labels needs the true force reading and the cameras {list(CAMERAS)}; got "
+                f"force_override={self.force_override!r}, cameras={list(self.cameras)}"
+            )
+        return EpisodeLabels(Path(folder), self.task.name, ShadowExpert(self.task.name))
 
     def _check_action(self, action) -> np.ndarray:
         array = np.asarray(action, dtype=np.float64)

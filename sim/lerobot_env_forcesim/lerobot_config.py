@@ -33,6 +33,8 @@ class ForceSimEnvConfig(EnvConfig):
     # "zero", or a .npy of [episodes, steps, 6] force traces: what the policy sees instead of the force.
     force_override: str | None = None
     wrist_camera: str = "legacy"  # "tool": along the tool at its tip (`scene.WRIST_CAMERAS`)
+    # A folder: each seeded episode's steps with the task expert's action for them (`expert_labels.py`).
+    expert_labels: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
         default_factory=lambda: {
@@ -88,4 +90,5 @@ class ForceSimEnvConfig(EnvConfig):
             "metrics_path": self.metrics_path,
             "force_override": self.force_override,
             "wrist_camera": self.wrist_camera,
+            "expert_labels": self.expert_labels,
         }

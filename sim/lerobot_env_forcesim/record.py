@@ -146,7 +146,7 @@ def record(
             bar.close()
             dataset.finalize()
             env.close()
-            _remove_empty_folders(root)
+            remove_empty_folders(root)
         interrupted = interrupt.requested
     kept = dataset.meta.total_episodes
     if kept == 0:  # a folder that does not load would block the next try
@@ -169,7 +169,7 @@ class RecordingInterrupted(RuntimeError):
     """Ctrl-C ended the recording early: the finished episodes are kept, but it is not the one asked for."""
 
 
-def _remove_empty_folders(root: Path) -> None:
+def remove_empty_folders(root: Path) -> None:
     """LeRobot leaves the scratch folders of encoded frames behind, empty."""
     for folder in sorted((p for p in root.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts)):
         if not any(folder.iterdir()):

@@ -1,0 +1,141 @@
+"""Expert labels of the states a policy visits: the shadowing expert, the env's per-episode files, the dataset."""
+
+import numpy as np
+import pytest
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot_env_forcesim.env import ACTION_LIMIT, ForceSimEnv
+from lerobot_env_forcesim.expert_labels import ShadowExpert, labelled_dataset, main
+from lerobot_env_forcesim.experts import make_expert, run_episode
+
+
+@pytest.mark.parametrize("task", ["insert_plug", "press_pump", "wipe_board"])
+def test_shadowing_the_experts_own_episode_labels_every_step_with_its_action(make_env, task):
+    env = make_env(task, cameras=())
+    shadow, actions, labels = ShadowExpert(task), [], []
+
+    def compare(observation, action):
+        if not actions:
+            shadow.reset(env, observation)
+        labels.append(shadow.label(env, observation))
+        actions.append(action)
+
+    info = run_episode(env, make_expert(task), seed=3, on_step=compare)
+    assert info["is_success"] and len(labels) > 20
+    np.testing.assert_allclose(np.stack(labels), np.stack(actions), atol=1e-6)
+
+
+def test_a_label_is_the_experts_move_from_the_envs_setpoint_not_its_own(make_env):
+    env = make_env("press_pump", cameras=())
+    observation, _ = env.reset(seed=1)
+    own, shadow = make_expert("press_pump"), ShadowExpert("press_pump")
+    own.reset(env, observation)
+    shadow.reset(env, observation)
+    above = env.perceived_target() + np.array([0, 0, 0.012])  # where the expert's approach goes
+    while np.linalg.norm(env.target_pos - above) > 0.008:  # the expert drives most of its approach
+        observation, *_ = env.step(own.act(observation))
+    observation, *_ = env.step(np.array([0.004, -0.004, 0.004, 0, 0, 0], np.float32))  # then someone else moves it
+    label = shadow.label(env, observation)
+    np.testing.assert_allclose(label[:3], above - env.target_pos, atol=1e-6)
+    np.testing.assert_allclose(own.act(observation)[:3] - label[:3], [0.004, -0.004, 0.004], atol=1e-6)
+
+
+def drive(env, seed, steps=None):
+    """An episode of a noisy closed-loop expert (the "policy"); the actions it took."""
+    rng, expert, taken = np.random.default_rng(seed), ShadowExpert(env.task.name), []
+    observation, _ = env.reset(seed=seed)
+    expert.reset(env, observation)
+    for _ in range(steps or env.task.max_steps):
+        action = expert.label(env, observation) + rng.normal(0, 0.0005, 6).astype(np.float32) * [1, 1, 1, 0, 0, 0]
+        taken.append(np.clip(action, -ACTION_LIMIT, ACTION_LIMIT).astype(np.float32))
+        observation, _, terminated, _, _ = env.step(action)
+        if terminated:
+            break
+    return np.stack(taken)
+
+
+@pytest.fixture(scope="module")
+def labelled(tmp_path_factory):
+    """Two seeded press_pump episodes of a noisy driver, labelled; a third, unseeded, cut short."""
+    folder = tmp_path_factory.mktemp("labels")
+    env = ForceSimEnv("press_pump", image_size=32, expert_labels=folder)
+    try:
+        taken = {seed: drive(env, seed) for seed in (7, 8)}
+        env.reset()  # no seed, as a vector env's own reset: not labelled
+        env.step(np.zeros(6, np.float32))
+        env.end_episode()
+    finally:
+        env.close()
+    return folder, taken
+
+
+def test_each_seeded_episode_is_written_with_its_observations_the_policys_actions_and_the_labels(labelled):
+    folder, taken = labelled
+    assert sorted(p.name for p in folder.iterdir()) == ["seed_7.npz", "seed_8.npz"]
+    episode = np.load(folder / "seed_7.npz")
+    steps = len(taken[7])
+    assert episode["images.front"].shape == episode["images.wrist"].shape == (steps, 32, 32, 3)
+    assert episode["state"].shape == (steps, 7) and episode["force"].shape == (steps, 6)
+    np.testing.assert_array_equal(episode["policy_action"], taken[7])
+    assert episode["action"].shape == (steps, 6) and not np.array_equal(episode["action"], episode["policy_action"])
+    assert np.abs(episode["action"] - episode["policy_action"]).max() < 0.02  # a near-expert driver, near-expert labels
+    assert (int(episode["seed"]), str(episode["task"]), int(episode["fps"])) == (7, "press_pump", 20)
+    assert episode["force"][:, 2].max() > 5.0  # the press is in the labelled states
+
+
+def test_an_episode_cut_short_is_written_unfinished_and_a_seed_is_labelled_once(tmp_path):
+    env = ForceSimEnv("press_pump", image_size=32, expert_labels=tmp_path)
+    try:
+        drive(env, seed=3, steps=5)
+        env.end_episode()
+        episode = np.load(tmp_path / "seed_3.npz")
+        assert len(episode["action"]) == 5 and not bool(episode["success"])
+        drive(env, seed=3, steps=2)
+        with pytest.raises(FileExistsError, match="seed_3.npz exists: label each seed once"):
+            env.end_episode()
+    finally:
+        env.close()
+    assert len(np.load(tmp_path / "seed_3.npz")["action"]) == 5 and sorted(p.name for p in tmp_path.iterdir()) == [
+        "seed_3.npz"
+    ]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"expert_labels": "missing"}, "expert_labels must be an existing folder, got 'missing'"),
+        ({"force_override": "zero"}, r"expert_labels needs the true force reading .*force_override='zero'"),
+        ({"cameras": ("front",)}, r"and the cameras \['front', 'wrist'\]; got .*cameras=\['front'\]"),
+    ],
+)
+def test_labels_refuse_a_missing_folder_an_overridden_force_or_missing_cameras(tmp_path, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ForceSimEnv("press_pump", image_size=32, **{"expert_labels": tmp_path, **kwargs})
+
+
+def test_the_labelled_episodes_make_a_dataset_of_the_expert_actions(labelled, tmp_path):
+    folder, taken = labelled
+    labelled_dataset(folder, tmp_path / "data")
+    dataset = LeRobotDataset("local/forcesim_press_pump_labelled", root=tmp_path / "data")
+    assert dataset.meta.total_episodes == 2 and dataset.meta.total_frames == len(taken[7]) + len(taken[8])
+    frames = dataset.hf_dataset.with_format("numpy")
+    np.testing.assert_array_equal(np.stack(frames["action"])[: len(taken[7])], np.load(folder / "seed_7.npz")["action"])
+    assert dataset[0]["task"] == "press the pump head all the way down and release it"
+    assert dataset.meta.features["observation.force"]["names"] == ["fx", "fy", "fz", "tx", "ty", "tz"]
+
+
+def test_the_dataset_cli_refuses_an_empty_folder_an_existing_root_and_mixed_episodes(labelled, tmp_path, capsys):
+    assert main(["--labels", str(tmp_path), "--root", str(tmp_path / "out")]) == 2
+    assert f"--labels {tmp_path} holds no seed_<seed>.npz files" in capsys.readouterr().err
+    assert main(["--labels", str(labelled[0]), "--root", str(tmp_path)]) == 2
+    assert f"--root {tmp_path} already exists" in capsys.readouterr().err
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    episode = dict(np.load(labelled[0] / "seed_7.npz"))
+    np.savez(mixed / "seed_7.npz", **episode)
+    np.savez(mixed / "seed_9.npz", **{**episode, "task": "wipe_board"})
+    assert main(["--labels", str(mixed), "--root", str(tmp_path / "data")]) == 2
+    assert (
+        "seed_9.npz: task 'wipe_board', 20 fps, 32 px frames, but seed_7.npz has 'press_pump'"
+        in capsys.readouterr().err
+    )
+    assert not (tmp_path / "data").exists()  # refused before anything was written
