@@ -10,6 +10,7 @@ import draccus
 import numpy as np
 import pytest
 from cli import BIN, run
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.envs.factory import make_env
 from lerobot.envs.utils import env_to_policy_features, prepare_canonical_observation
 from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
@@ -85,14 +86,15 @@ def test_a_policy_with_a_force_history_and_a_future_force_head_trains_and_runs_i
     assert info["overall"]["n_episodes"] == 1
 
 
-def test_a_dagger_round_through_the_clis_labels_a_policys_episodes_merges_them_and_trains(tmp_path):
-    """lerobot-eval with --env.expert_labels, forcesim-labelled-dataset, lerobot-edit-dataset's merge, lerobot-train."""
+def test_a_dagger_round_through_the_clis_labels_a_policys_episodes_and_merges_them_with_the_recording(tmp_path):
+    """lerobot-eval with --env.expert_labels, forcesim-labelled-dataset, then lerobot-edit-dataset's merge with the
+    recording: one LeRobotDataset of the recording's features, the labels its actions."""
     install_tokenizer()
     record("press_pump", 2, tmp_path / "data", seed=0, image_size=64, progress=False)
-    train = [str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args("pi0"), "--policy.push_to_hub=false",
-             "--batch_size=2", "--steps=2", "--save_freq=2", "--num_workers=0", "--trackio.enable=false"]  # fmt: skip
-    run([*train, "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={tmp_path / 'data'}",
-         f"--output_dir={tmp_path / 'train'}"], tmp_path)  # fmt: skip
+    run([str(BIN / "lerobot-train"), "--policy.type=pi0_force", *cli_size_args("pi0"), "--policy.push_to_hub=false",
+         "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={tmp_path / 'data'}", "--batch_size=2",
+         "--steps=2", "--save_freq=2", "--num_workers=0", "--trackio.enable=false", f"--output_dir={tmp_path / 'train'}"],
+        tmp_path)  # fmt: skip
     (tmp_path / "labels").mkdir()
     run([str(BIN / "lerobot-eval"), f"--policy.path={tmp_path / 'train/checkpoints/000002/pretrained_model'}",
          "--env.type=forcesim", "--env.task=press_pump", "--env.image_size=64", f"--env.expert_labels={tmp_path / 'labels'}",
@@ -104,10 +106,10 @@ def test_a_dagger_round_through_the_clis_labels_a_policys_episodes_merges_them_a
     run([str(BIN / "lerobot-edit-dataset"), "--new_repo_id=local/aggregated", f"--new_root={tmp_path / 'aggregated'}",
          "--operation.type=merge", "--operation.repo_ids=['local/forcesim_press_pump', 'local/forcesim_press_pump_labelled']",
          f"--operation.roots=['{tmp_path / 'data'}', '{tmp_path / 'labelled'}']"], tmp_path)  # fmt: skip
-    merged = json.loads((tmp_path / "aggregated" / "meta" / "info.json").read_text())
-    recorded = json.loads((tmp_path / "data" / "meta" / "info.json").read_text())
-    labelled = sum(len(np.load(p)["action"]) for p in (tmp_path / "labels").iterdir())
-    assert merged["total_episodes"] == 4 and merged["total_frames"] == recorded["total_frames"] + labelled
-    run([*train, "--dataset.repo_id=local/aggregated", f"--dataset.root={tmp_path / 'aggregated'}",
-         f"--output_dir={tmp_path / 'retrain'}"], tmp_path)  # fmt: skip
-    assert (tmp_path / "retrain" / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
+    merged = LeRobotDataset("local/aggregated", root=tmp_path / "aggregated")
+    recorded = LeRobotDataset("local/forcesim_press_pump", root=tmp_path / "data")
+    labels = [np.load(tmp_path / "labels" / f"seed_{seed}.npz")["action"] for seed in (500, 501)]
+    assert merged.meta.total_episodes == 4 and len(merged) == len(recorded) + sum(map(len, labels))
+    first_labelled = merged[len(recorded)]  # the merge keeps the recording's episodes first, then the labelled ones
+    np.testing.assert_array_equal(first_labelled["action"].numpy(), labels[0][0])
+    assert first_labelled["observation.images.front"].shape == (3, 64, 64)
