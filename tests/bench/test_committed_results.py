@@ -37,6 +37,7 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
         "paper_press_pump_fvlmoe",
         "recipe_steps",
         "recipe_data",
+        "recipe_replan",
         "recipe_camera",
     ],
 )
