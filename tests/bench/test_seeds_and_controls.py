@@ -244,6 +244,16 @@ def test_the_recipe_study_is_the_paper_plans_recipe_on_validation_seeds():
     assert recipe.eval.curve and max(recipe.eval.curve) < recipe.train.steps
 
 
+@pytest.mark.parametrize("name", ["claims", "robustness"])
+def test_the_plans_still_to_run_take_the_recipe_chosen_on_validation_seeds(name):
+    plan, chosen = load_plan(name), load_plan("recipe_replan")
+    assert (plan.record.episodes, plan.record.seed, plan.record.decode) == (400, 0, True) == (
+        chosen.record.episodes, chosen.record.seed, chosen.record.decode)  # fmt: skip
+    fields = ("n_action_steps", "chunk_size", "vlm_width", "expert_width", "depth", "image_resolution", "optimizer_lr")
+    assert {f: plan.train.policy[f] for f in fields} == {f: chosen.train.policy[f] for f in fields}
+    assert plan.train.policy["n_action_steps"] == 10 and plan.train.steps == chosen.train.steps
+
+
 def test_a_variant_with_force_augmentation_trains_with_its_dotted_flags_and_is_checked():
     text = BASE.replace('"fvlmoe"]', '"fvlmoe", "aug"]') + (
         '[variants.aug]\nfusion = "fvlmoe"\nforce_adapter = {augmentation = {force_noise = 0.5, scale_error = 0.1}}\n'
