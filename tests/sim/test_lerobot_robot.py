@@ -64,7 +64,9 @@ def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, 
         state, force, action = expert_episode(episode)  # each episode is the next seed
         mine = index == episode
         n = min(mine.sum(), len(state))
-        assert n >= 5  # frames recorded in real time: fewer on a loaded machine, the same sequence
+        # frames recorded in real time: fewer on a loaded machine (4 at 0.77 Hz once, a CI run beside the rest of
+        # the suite), the same sequence
+        assert n >= 3
         np.testing.assert_allclose(states[mine][:n], state[:n], atol=1e-6)
         np.testing.assert_allclose(actions[mine][:n], action[:n], atol=1e-6)
         np.testing.assert_allclose(forces[mine][:n] + bias, force[:n], atol=1e-5)
