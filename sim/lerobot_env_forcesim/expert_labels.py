@@ -128,7 +128,8 @@ def labelled_dataset(labels: Path, root: Path, *, repo_id: str | None = None, us
     )  # fmt: skip
     try:
         for path in files:
-            episode = np.load(path)
+            with np.load(path) as stored:  # each array read once (an .npz decompresses it on every access)
+                episode = {key: stored[key] for key in ("images.front", "images.wrist", "state", "force", "action")}
             for t in range(len(episode["action"])):
                 dataset.add_frame({
                     **{f"observation.images.{c}": episode[f"images.{c}"][t] for c in ("front", "wrist")},
