@@ -122,7 +122,23 @@ def test_a_non_finite_force_frame_is_never_recorded(tmp_path, monkeypatch):
         record("press_pump", 1, tmp_path / "nan", seed=5, image_size=64, progress=False)
 
 
-def test_ctrl_c_before_the_first_episode_leaves_nothing_behind(tmp_path):
-    code, err = interrupt_recording("insert_plug", 3, tmp_path / "early", 32, when=" 0/3 ")  # the first one runs
-    assert code == 130 and "interrupted after 0 of 3 episodes; no episode was recorded" in err
-    assert not (tmp_path / "early").exists()
+def test_ctrl_c_before_the_first_episode_leaves_nothing_behind(tmp_path, monkeypatch, capsys):
+    real = record_module.run_episode
+
+    def ctrl_c_at_step_3(env, expert, seed, on_step=None):
+        """A real SIGINT to this process in the first episode's third step (no race with the process's pace)."""
+
+        def step(observation, action):
+            if env.steps == 3:
+                os.kill(os.getpid(), signal.SIGINT)
+            on_step(observation, action)
+
+        return real(env, expert, seed, on_step=step)
+
+    monkeypatch.setattr(record_module, "run_episode", ctrl_c_at_step_3)
+    root, before = tmp_path / "early", signal.getsignal(signal.SIGINT)
+    code = record_module.main(["--task", "insert_plug", "--episodes", "3", "--root", str(root), "--image-size", "32"])
+    assert code == 130
+    assert f"interrupted after 0 of 3 episodes; no episode was recorded; nothing was written to {root}" in capsys.readouterr().err
+    assert not root.exists()
+    assert signal.getsignal(signal.SIGINT) is before  # Ctrl-C is the caller's again
