@@ -139,6 +139,7 @@ def test_ctrl_c_before_the_first_episode_leaves_nothing_behind(tmp_path, monkeyp
     root, before = tmp_path / "early", signal.getsignal(signal.SIGINT)
     code = record_module.main(["--task", "insert_plug", "--episodes", "3", "--root", str(root), "--image-size", "32"])
     assert code == 130
-    assert f"interrupted after 0 of 3 episodes; no episode was recorded; nothing was written to {root}" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"interrupted after 0 of 3 episodes; no episode was recorded; nothing was written to {root}" in err, err
     assert not root.exists()
     assert signal.getsignal(signal.SIGINT) is before  # Ctrl-C is the caller's again
