@@ -70,6 +70,11 @@ class Layout:
 
         return self.train_dir(task, run) / "checkpoints" / get_step_identifier(step, steps) / "pretrained_model"
 
+    def dagger_dir(self, task: str, run: str) -> Path:
+        """A DAgger round's work on the episodes of trained run ``run``: its ``labels``, their dataset
+        (``labelled``) and that dataset merged with the recording (``aggregated``), which its variant trains on."""
+        return self.output / "dagger" / folder_name(task) / folder_name(run)
+
     def eval_dir(self, task: str, run: str, condition: str) -> Path:
         return self.output / "eval" / folder_name(task) / folder_name(run) / folder_name(condition)
 
@@ -155,12 +160,16 @@ def reference_argv(plan: Plan, layout: Layout, task: str, expert: str) -> list[s
 
 def _run_paths(plan: Plan, layout: Layout, task: str, run: str) -> dict[str, Path]:
     """The ``lerobot-train`` options that name this run's folders, as they are now (a policy's runs share
-    its dataset with force windows)."""
-    windowed = plan.force_windows(run) != (1, 0)
+    its dataset with force windows; a DAgger run reads its round's aggregated dataset)."""
+    base = plan.dagger_base(run)
+    if base is not None:
+        dataset = layout.dagger_dir(task, base) / "aggregated"
+    elif plan.force_windows(run) != (1, 0):
+        dataset = layout.windowed_dataset(task, plan.policy_of(run))
+    else:
+        dataset = training_dataset(plan, layout, task)
     return {
-        "dataset.root": layout.windowed_dataset(task, plan.policy_of(run))
-        if windowed
-        else training_dataset(plan, layout, task),
+        "dataset.root": dataset,
         "policy.tokenizer": layout.tokenizer,
         "output_dir": layout.train_dir(task, run),
     }
@@ -204,12 +213,18 @@ def evaluated_checkpoint(plan: Plan, layout: Layout, task: str, run: str, condit
     return layout.checkpoint(task, run)
 
 
+def _env(plan: Plan, task: str, metrics: Path) -> dict[str, object]:
+    """The ``--env.*`` options of the plan's simulator scene, with the env's metrics file."""
+    env: dict[str, object] = {"type": "forcesim", "task": task, "image_size": plan.image_size, "metrics_path": metrics}
+    if plan.wrist_camera != "legacy":  # as for the recording: the committed plans' commands stay as they were
+        env["wrist_camera"] = plan.wrist_camera
+    return env
+
+
 def eval_argv(plan: Plan, layout: Layout, task: str, run: str, condition: str, device: str) -> list[str]:
     """``lerobot-eval`` of one trained policy under one condition, with the env's metrics file."""
     folder = layout.eval_dir(task, run, condition)
-    env = {"type": "forcesim", "task": task, "image_size": plan.image_size, "metrics_path": folder / "metrics.jsonl"}
-    if plan.wrist_camera != "legacy":  # as for the recording: the committed plans' commands stay as they were
-        env["wrist_camera"] = plan.wrist_camera
+    env = _env(plan, task, folder / "metrics.jsonl")
     if condition == FORCE_ZERO:
         env["force_override"] = "zero"
     elif condition == FORCE_REPLAY:
@@ -227,6 +242,40 @@ def eval_argv(plan: Plan, layout: Layout, task: str, run: str, condition: str, d
         *(f"--env.{key}={value}" for key, value in env.items()),
         f"--eval.n_episodes={plan.eval.episodes}", f"--eval.batch_size={plan.eval.batch_size}",
         "--eval.use_async_envs=false", f"--seed={plan.eval.first_seed}", f"--output_dir={folder / 'lerobot'}",
+    ]  # fmt: skip
+
+
+def label_argv(plan: Plan, layout: Layout, task: str, run: str, device: str) -> list[str]:
+    """``lerobot-eval`` of trained run ``run`` on the DAgger seeds, the expert labelling every step it takes
+    (``--env.expert_labels``)."""
+    folder = layout.dagger_dir(task, run)
+    env = {**_env(plan, task, folder / "metrics.jsonl"), "expert_labels": folder / "labels"}
+    return [
+        str(BIN / "lerobot-eval"), f"--policy.path={layout.checkpoint(task, run)}", f"--policy.device={device}",
+        *(f"--env.{key}={value}" for key, value in env.items()),
+        f"--eval.n_episodes={plan.dagger.episodes}", f"--eval.batch_size={plan.eval.batch_size}",
+        "--eval.use_async_envs=false", f"--seed={plan.dagger.seed}", f"--output_dir={folder / 'lerobot'}",
+    ]  # fmt: skip
+
+
+def labelled_dataset_argv(plan: Plan, layout: Layout, task: str, run: str) -> list[str]:
+    """``forcesim-labelled-dataset``: the labelled episodes as a dataset with the training dataset's features
+    (images where the trainings read the decoded copy)."""
+    folder = layout.dagger_dir(task, run)
+    return [
+        str(BIN / "forcesim-labelled-dataset"), "--labels", str(folder / "labels"), "--root", str(folder / "labelled"),
+        "--repo-id", f"local/forcesim_{task}_labelled", *(["--images"] if plan.record.decode else []),
+    ]  # fmt: skip
+
+
+def merge_argv(plan: Plan, layout: Layout, task: str, run: str) -> list[str]:
+    """LeRobot's ``lerobot-edit-dataset`` merge: the training dataset's episodes, then the labelled ones."""
+    folder = layout.dagger_dir(task, run)
+    roots = [training_dataset(plan, layout, task), folder / "labelled"]
+    return [
+        str(BIN / "lerobot-edit-dataset"), f"--new_repo_id=local/forcesim_{task}", f"--new_root={folder / 'aggregated'}",
+        "--operation.type=merge", f"--operation.repo_ids=['local/forcesim_{task}', 'local/forcesim_{task}_labelled']",
+        f"--operation.roots=[{', '.join(repr(str(root)) for root in roots)}]",
     ]  # fmt: skip
 
 

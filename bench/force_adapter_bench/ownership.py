@@ -33,9 +33,18 @@ def stage_definitions(plan: Plan, layout: Layout) -> dict[str, tuple[str, ...]]:
         source = definitions[f"record/{task}"]  # what makes the dataset the task's trainings read
         if plan.record.decode:
             definitions[f"decode/{task}"] = source = (*source, " ".join(commands.decode_argv(plan, layout, task)))
-        for name in plan.runs:
+        for name in sorted(plan.runs, key=lambda r: plan.dagger_base(r) is not None):  # after their base runs
             needs = source + definitions["tokenizer"]
-            if plan.force_windows(name) != (1, 0):
+            base = plan.dagger_base(name)
+            if base is not None:
+                round_ = (*definitions[f"train/{task}/{base}"], *(" ".join(argv) for argv in (
+                    commands.label_argv(plan, layout, task, base, DEFINITION_DEVICE),
+                    commands.labelled_dataset_argv(plan, layout, task, base),
+                    commands.merge_argv(plan, layout, task, base),
+                )))  # fmt: skip
+                definitions[f"dagger/{task}/{base}"] = round_
+                needs = round_ + definitions["tokenizer"]
+            elif plan.force_windows(name) != (1, 0):
                 policy = plan.policy_of(name)
                 windows = (*source, " ".join(commands.windows_argv(plan, layout, task, policy)))
                 definitions[f"windows/{task}/{policy}"] = windows

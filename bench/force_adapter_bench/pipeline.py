@@ -6,6 +6,10 @@
     tokenizer                        force-adapter-build-tokenizer over the recorded tasks
     windows/<task>/<policy>          force-adapter-force-windows, for a policy with a force history or
                                      a future-force head (its output appears whole or not at all)
+    dagger/<task>/<run>              for a DAgger variant's run: lerobot-eval of trained run <run> on the
+                                     DAgger seeds with the expert labelling every step, the labels as a
+                                     dataset (forcesim-labelled-dataset), merged after the training
+                                     dataset (lerobot-edit-dataset); started again from nothing if cut off
     train/<task>/<run>               lerobot-train, or lerobot-train --resume=true from its last checkpoint
     eval/<task>/<run>/<condition>    lerobot-eval, then the cell's result file
     reference/<task>/<expert>        forcesim-expert on the cells' seeds, then the reference's result file
@@ -53,6 +57,9 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
             lambda t=task, r=run, c=condition: _evaluate(plan, layout, runner, device, t, r, c),
             needs=(f"train/{task}/{run}", f"record/{task}"),
         ))  # fmt: skip
+    # a DAgger run's round, if not done, needs its base run's checkpoint: trained again on a fresh machine
+    rounds = {(task, base) for task, run in trains if (base := plan.dagger_base(run)) is not None}
+    trains |= {(task, base) for task, base in rounds if not _finished(layout, f"dagger/{task}/{base}")}
     untrained = {tf for tf in trains if not _finished(layout, f"train/{tf[0]}/{tf[1]}")}
     recorded = set(plan.tasks) if untrained else replays  # the tokenizer covers every task of the plan
     records = [f"record/{task}" for task in plan.tasks]
@@ -80,8 +87,17 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
         mine = [stage for stage in evals if stage.name.startswith(f"eval/{task}/")]
         runs = [r for r in plan.runs if (task, r) in trains]
         windowed: set[str] = set()
-        for run in sorted(runs, key=lambda r, t=task: layout.cell_result(t, r, NOMINAL).is_file()):
+        # DAgger runs last: each needs its base run's checkpoint
+        order = lambda r, t=task: (plan.dagger_base(r) is not None, layout.cell_result(t, r, NOMINAL).is_file())
+        for run in sorted(runs, key=order):
             needs = (sources[task], "tokenizer")
+            base = plan.dagger_base(run)
+            if base is not None:
+                name = f"dagger/{task}/{base}"
+                wanted = (task, run) in untrained and not _finished(layout, name)
+                work = lambda t=task, b=base: _dagger(plan, layout, runner, device, t, b)
+                stages.append(Stage(name, work if wanted else None, needs=(f"train/{task}/{base}", sources[task])))
+                needs = (name, "tokenizer")
             if plan.force_windows(run) != (1, 0):  # one dataset with windows for all of a policy's runs
                 policy = plan.policy_of(run)
                 windows = f"windows/{task}/{policy}"
@@ -173,6 +189,32 @@ def _windows(plan: Plan, layout: Layout, runner: ProcessRunner, task: str, fusio
     if not layout.windowed_dataset(task, fusion).exists():  # else written whole before its marker was
         runner.run(commands.windows_argv(plan, layout, task, fusion), layout.log(stage))
     _mark(layout, stage, wall_s=time.perf_counter() - start, windows=list(plan.force_windows(fusion)))
+
+
+def _dagger(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task: str, run: str) -> None:
+    """Label trained run ``run``'s episodes on the DAgger seeds and merge them after the training dataset."""
+    stage = f"dagger/{task}/{run}"
+    folder = layout.dagger_dir(task, run)
+    if folder.exists():  # cut off: its labels may hold a part of the episodes, and a seed is labelled once
+        remove_stage_folder(folder, layout)
+    (folder / "labels").mkdir(parents=True)
+    start = time.perf_counter()
+    runner.run(commands.label_argv(plan, layout, task, run, device), layout.log(stage))
+    labelled = {path.name for path in (folder / "labels").glob("seed_*.npz")}
+    if labelled != {f"seed_{seed}.npz" for seed in plan.dagger.seeds}:
+        raise StageFailed(
+            f"{stage} labelled {len(labelled)} episodes, not the plan's {plan.dagger.episodes} (seeds "
+            f"{plan.dagger.seed}..{plan.dagger.seeds[-1]}); see {layout.log(stage)}"
+        )
+    runner.run(commands.labelled_dataset_argv(plan, layout, task, run), layout.log(stage))
+    runner.run(commands.merge_argv(plan, layout, task, run), layout.log(stage))
+    policy = summarize_metrics(folder / "metrics.jsonl", plan.dagger.seeds)  # how the labelled policy did
+    _mark(layout, stage, wall_s=time.perf_counter() - start, episodes=len(labelled),
+          policy_successes=policy["successes"], frames=_frames(folder / "labelled"))  # fmt: skip
+
+
+def _frames(dataset_root: Path) -> int:
+    return json.loads((dataset_root / "meta" / "info.json").read_text())["total_frames"]
 
 
 def _tokenizer(plan: Plan, layout: Layout, runner: ProcessRunner) -> None:
@@ -296,6 +338,11 @@ def _evaluate(
         "machine": describe(threads=1), "train_machine": train.get("machine"),
         "video": _keep_video(folder, layout, stage),
     }  # fmt: skip
+    base = plan.dagger_base(fusion)
+    if base is not None:  # the round its training data came from, kept where a fresh machine keeps it
+        round_ = layout.stage_record(f"dagger/{task}/{base}")
+        result["dagger"] = {"labelled_run": base, "seeds": [plan.dagger.seeds[0], plan.dagger.seeds[-1]],
+                            **(json.loads(round_.read_text()) if round_.is_file() else {})}  # fmt: skip
     _write_whole(layout.cell_result(task, fusion, condition), result)
 
 

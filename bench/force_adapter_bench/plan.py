@@ -2,7 +2,8 @@
 
 A plan names the tasks, the policies to compare (``fusions``: each a ``--policy.force_adapter.fusion``
 or a named ``[variants.<name>]`` table: a fusion with more ``--policy.force_adapter.*`` options, such
-as a force history, and ``--policy.*`` fields of its own, such as a wider expert), the image size, how
+as a force history, and ``--policy.*`` fields of its own, such as a wider expert, or a DAgger round of
+another compared policy: ``dagger_of``), the image size, how
 many expert episodes to record, the training (steps, batch, how many training seeds, the policy's size
 and optimizer fields as ``--policy.<name>``) and the evaluation (episodes, which seed range, which extra
 conditions). Each compared policy is trained once per training seed: its *runs*, named after the policy
@@ -13,7 +14,10 @@ last two a plan's cells meet. ``[eval] curve`` also evaluates earlier checkpoint
 ``[eval] action_steps`` the last one replanning after other counts of actions, and ``[eval.faults]`` each
 force-reading policy under sensor faults (a robustness sweep). ``vocabulary`` names more tasks whose
 instructions the tokenizer learns, so that plans with different tasks train on the same token ids and
-their shared cells are the same runs. ``[published]`` holds a paper's own success rates for some of the
+their shared cells are the same runs. A DAgger variant (``dagger_of = "<policy>"``) is that policy
+trained again, with the same settings and seed, on the recording plus ``[dagger] episodes`` episodes of
+the trained policy's own, each step labelled by the task's force-guided expert (on seeds of a fourth
+range, ``[dagger] seed``). ``[published]`` holds a paper's own success rates for some of the
 compared policies, which the report shows beside the plan's (they change nothing the plan computes).
 Every key is checked: an unknown key, task, variant or fusion is an error naming it.
 """
@@ -62,6 +66,18 @@ class TrainPlan:
 
 
 @dataclass(frozen=True)
+class DaggerPlan:
+    """The labelled episodes of a DAgger variant's round: how many, on which seeds."""
+
+    episodes: int = 100  # episodes of the trained policy labelled by the expert, per run
+    seed: int = 200_000  # labelled episode i uses seed + i; disjoint from every other range
+
+    @property
+    def seeds(self) -> list[int]:
+        return list(range(self.seed, self.seed + self.episodes))
+
+
+@dataclass(frozen=True)
 class EvalPlan:
     episodes: int = 50
     batch_size: int = 10
@@ -104,6 +120,9 @@ class Variant:
     fusion: str
     force_adapter: dict[str, Any] = field(default_factory=dict)  # --policy.force_adapter.<name>=<value>
     policy: dict[str, Any] = field(default_factory=dict)  # --policy.<name>=<value>, over [train.policy]
+    # a DAgger round: the compared policy whose settings this one takes and whose trained runs' episodes,
+    # labelled by the expert, join the recording it trains on
+    dagger_of: str = ""
 
 
 @dataclass(frozen=True)
@@ -127,6 +146,7 @@ class Plan:
     record: RecordPlan = field(default_factory=RecordPlan)
     train: TrainPlan = field(default_factory=TrainPlan)
     eval: EvalPlan = field(default_factory=EvalPlan)
+    dagger: DaggerPlan = field(default_factory=DaggerPlan)
     published: Published | None = field(default=None, compare=False, repr=False)  # changes nothing the plan computes
     # (policy, baseline) pairs the plan is run to test, on each task's nominal cells: the report's primary
     # comparisons, corrected for their number; every other comparison it shows is exploratory
@@ -160,6 +180,13 @@ class Plan:
     def train_seed_of(self, run: str) -> int:
         """The ``lerobot-train --seed`` of a run."""
         return self.train.seed + self.runs_of(self.policy_of(run)).index(run)
+
+    def dagger_base(self, run: str) -> str | None:
+        """For a run of a DAgger variant, the run of the same training seed whose episodes the expert
+        labels (its ``dagger_of`` policy's); None for any other run."""
+        policy = self.policy_of(run)
+        base = self.variants[policy].dagger_of if policy in self.variants else ""
+        return self.runs_of(base)[self.runs_of(policy).index(run)] if base else None
 
     def fusion_of(self, name: str) -> str:
         """The ``--policy.force_adapter.fusion`` of a compared policy or run (a fusion, or a variant's)."""
@@ -237,7 +264,7 @@ def shipped_plans() -> list[str]:
 def parse_plan(text: str) -> Plan:
     """Parse and check a plan's TOML text."""
     data = tomllib.loads(text)
-    sections = {"record": RecordPlan, "train": TrainPlan, "eval": EvalPlan}
+    sections = {"record": RecordPlan, "train": TrainPlan, "eval": EvalPlan, "dagger": DaggerPlan}
     top = {f.name for f in fields(Plan)} - {"source"}
     _check_keys("plan", data, top)
     for key in ("name", "tasks", "fusions"):
@@ -249,7 +276,7 @@ def parse_plan(text: str) -> Plan:
         name=_typed("name", data["name"], str),
         tasks=tuple(_typed("tasks", data["tasks"], list)),
         fusions=tuple(_typed("fusions", data["fusions"], list)),
-        variants={name: _variant(name, table) for name, table in variants.items()},
+        variants=_with_dagger_bases({name: _variant(name, table) for name, table in variants.items()}),
         vocabulary=tuple(_typed("vocabulary", data.get("vocabulary", []), list)),
         policy_type=_typed("policy_type", data.get("policy_type", "pi0_force"), str),
         image_size=_typed("image_size", data.get("image_size", 64), int),
@@ -280,10 +307,18 @@ def _variant(name: str, data: Any) -> Variant:
     if not isinstance(data, dict):
         raise ValueError(f"plan: [variants.{name}] must be a table, got {data!r}")
     _check_keys(f"[variants.{name}]", data, {f.name for f in fields(Variant)})
-    if "fusion" not in data:
-        raise ValueError(f"plan: [variants.{name}] must name its fusion")
     if name in FUSIONS:
         raise ValueError(f"plan: variant {name!r} has a fusion's name; name it after what it adds")
+    if "dagger_of" in data:
+        base = _typed(f"variants.{name}.dagger_of", data["dagger_of"], str)
+        if set(data) != {"dagger_of"}:
+            raise ValueError(
+                f"plan: [variants.{name}] is a DAgger round of {base!r} and takes all its settings; it must not set "
+                f"{sorted(set(data) - {'dagger_of'})}"
+            )
+        return Variant(fusion="", dagger_of=base)  # its settings are its base's (`_with_dagger_bases`)
+    if "fusion" not in data:
+        raise ValueError(f"plan: [variants.{name}] must name its fusion")
     options = _typed(f"variants.{name}.force_adapter", data.get("force_adapter", {}), dict)
     known = {f.name for f in fields(ForceAdapterConfig)} - {"fusion"}
     _check_keys(f"[variants.{name}.force_adapter]", options, known)
@@ -293,6 +328,27 @@ def _variant(name: str, data: Any) -> Variant:
         raise ValueError(f"plan: [variants.{name}]: {error}") from None
     policy = _typed(f"variants.{name}.policy", data.get("policy", {}), dict)
     return Variant(fusion=data["fusion"], force_adapter=options, policy=policy)
+
+
+def _with_dagger_bases(variants: dict[str, Variant]) -> dict[str, Variant]:
+    """Each DAgger variant with its base policy's fusion, adapter options and policy fields."""
+    resolved = {}
+    for name, variant in variants.items():
+        base = variant.dagger_of
+        if base:
+            if base in variants and variants[base].dagger_of:
+                raise ValueError(
+                    f"plan: [variants.{name}] is a DAgger round of {base!r}, itself a DAgger round; one round is supported"
+                )
+            if base not in FUSIONS and base not in variants:
+                raise ValueError(
+                    f"plan: [variants.{name}].dagger_of names {base!r}, no fusion ({list(FUSIONS)}) or variant "
+                    f"({sorted(variants)})"
+                )
+            settings = variants.get(base, Variant(fusion=base))
+            variant = Variant(settings.fusion, settings.force_adapter, settings.policy, dagger_of=base)
+        resolved[name] = variant
+    return resolved
 
 
 def _pair(data: Any) -> tuple[str, str]:
@@ -451,12 +507,48 @@ def _validate(plan: Plan) -> None:
             raise ValueError(f"plan: eval.action_steps must be counts of actions > 0, got {k!r}")
     if len(set(plan.eval.action_steps)) < len(plan.eval.action_steps):
         raise ValueError(f"plan: eval.action_steps must not repeat a count, got {plan.eval.action_steps}")
+    _check_dagger(plan)
     later = {run for policy in plan.fusions for run in plan.runs_of(policy)[1:]}
     if later & set(plan.fusions):
         raise ValueError(
             f"plan: compared policies {sorted(later & set(plan.fusions))} have the name of another policy's run of a "
             f"later training seed (<policy>{SEED_SUFFIX}<seed>); rename them"
         )
+
+
+def _check_dagger(plan: Plan) -> None:
+    """A DAgger variant's base is a compared policy (its runs are trained), reads no force windows (the
+    labelled episodes carry none), and its labelled seeds meet no recording, validation or evaluation."""
+    rounds = {name: v.dagger_of for name, v in plan.variants.items() if v.dagger_of and name in plan.fusions}
+    if not rounds:
+        return
+    for name, base in rounds.items():
+        if base not in plan.fusions:
+            raise ValueError(
+                f"plan: [variants.{name}] is a DAgger round of {base!r}, which is not one of fusions "
+                f"{list(plan.fusions)}: its runs must be trained to label their episodes"
+            )
+        if plan.force_windows(base) != (1, 0):
+            raise ValueError(
+                f"plan: [variants.{name}]: {base!r} trains on force windows {plan.force_windows(base)}, which "
+                "labelled episodes do not carry; a DAgger round needs a policy of single readings"
+            )
+    if plan.dagger.episodes <= 0 or plan.dagger.seed < 0:
+        raise ValueError(
+            f"plan: dagger.episodes must be > 0 and dagger.seed >= 0, got {plan.dagger.episodes} and {plan.dagger.seed}"
+        )
+    labelled = range(plan.dagger.seed, plan.dagger.seed + plan.dagger.episodes)
+    others = {
+        "recording": range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes),
+        VALIDATION: range(plan.eval.validation_seed, plan.eval.validation_seed + plan.eval.episodes),
+        EVALUATION: range(plan.eval.seed, plan.eval.seed + plan.eval.episodes),
+    }
+    for what, seeds in others.items():
+        if labelled.start < seeds.stop and seeds.start < labelled.stop:
+            raise ValueError(
+                f"plan: the DAgger seeds {labelled.start}..{labelled.stop - 1} overlap the {what} seeds "
+                f"{seeds.start}..{seeds.stop - 1}; move dagger.seed"
+            )
 
 
 def _check_sensor(where: str, options: dict[str, Any]) -> None:

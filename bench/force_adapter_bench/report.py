@@ -339,8 +339,9 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
     )
     lines.append("- Policy fields: " + ", ".join(f"`{k}={v}`" for k, v in plan.train.policy.items()))
     for name, variant in plan.variants.items():
-        if variant.policy and name in plan.fusions:
+        if variant.policy and name in plan.fusions and not variant.dagger_of:
             lines.append(f"- {name}'s own policy fields: " + ", ".join(f"`{k}={v}`" for k, v in variant.policy.items()))
+    lines += _dagger_rounds(plan, cells)
     kinds: dict[str, float] = {}
     for name, wall in walls.items():
         kinds[name.split("/")[0]] = kinds.get(name.split("/")[0], 0.0) + wall
@@ -353,6 +354,29 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
         lines += ["", "Rollout videos (the first episode of each cell): " + ", ".join(
             f"[{t}/{f}/{c}]({v})" for (t, f, c), v in videos)]  # fmt: skip
     return [*lines, ""]
+
+
+def _dagger_rounds(plan: Plan, cells: dict) -> list[str]:
+    """A line per DAgger variant: what it trained on, and how its labelled base runs did on those episodes."""
+    lines = []
+    for name in plan.fusions:
+        base = plan.variants[name].dagger_of if name in plan.variants else ""
+        if not base:
+            continue
+        rounds = {(t, c["dagger"]["labelled_run"]): c["dagger"] for (t, f, _), c in cells.items()
+                  if plan.policy_of(f) == name and "policy_successes" in c.get("dagger", {})}  # fmt: skip
+        done = sum(r["policy_successes"] for r in rounds.values())
+        outcome = (
+            f"; the labelled runs succeeded in {done} of {sum(r['episodes'] for r in rounds.values())}"
+            if rounds
+            else ""
+        )
+        lines.append(
+            f"- {name}: {base} trained again (same settings and training seeds) on the recording plus "
+            f"{plan.dagger.episodes} episodes of {base}'s own run of the same seed (seeds {plan.dagger.seeds[0]}-"
+            f"{plan.dagger.seeds[-1]}), every step labelled with the force-guided expert's action (DAgger){outcome}"
+        )
+    return lines
 
 
 def _training_seeds(plan: Plan) -> str:
@@ -446,6 +470,8 @@ def stage_walls(stages: Path, cells: dict, earlier: dict[str, float]) -> dict[st
     evals = {}
     for (task, fusion, condition), cell in sorted(cells.items()):
         trainings.setdefault(f"train/{task}/{fusion}", {})[training_of(cell)] = cell["train_wall_s"]
+        if "wall_s" in cell.get("dagger", {}):
+            walls[f"dagger/{task}/{cell['dagger']['labelled_run']}"] = cell["dagger"]["wall_s"]
         evals[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
     return dict(sorted(walls.items())) | {name: sum(runs.values()) for name, runs in trainings.items()} | evals
 

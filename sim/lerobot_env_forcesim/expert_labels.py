@@ -150,9 +150,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--labels", type=Path, required=True, help="folder of seed_<seed>.npz (--env.expert_labels)")
     parser.add_argument("--root", type=Path, required=True, help="new dataset folder (must not exist)")
     parser.add_argument("--repo-id")
+    parser.add_argument("--images", action="store_true",
+                        help="cameras as images, not videos: the features of a decoded recording (force-adapter-decode-videos)")  # fmt: skip
     args = parser.parse_args(argv)
     try:
-        dataset = labelled_dataset(args.labels, args.root, repo_id=args.repo_id)
+        dataset = labelled_dataset(args.labels, args.root, repo_id=args.repo_id, use_videos=not args.images)
     except (OSError, ValueError) as error:
         print(f"forcesim-labelled-dataset: error: {error}", file=sys.stderr)
         return 2

@@ -11,10 +11,12 @@ import time
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
 import pytest
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.ownership import claim_folders
 from force_adapter_bench.plan import load_plan
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 BIN = Path(sys.executable).parent
 TINY = """
@@ -136,6 +138,60 @@ def test_training_seeds_validation_seeds_and_a_decoded_recording_through_the_rea
     report = (folder / "seeds" / "results" / "report.md").read_text()
     assert "## Training seeds: each policy trained 2 times" in report and "validation seeds 70000-70001" in report
     assert "## Learning curves" in report and (folder / "seeds" / "results" / "learning_curve.png").is_file()
+
+
+def test_a_dagger_round_through_the_real_clis(tiny_run):
+    """A DAgger round of the tiny plan's trained `none`, on the decoded recording: `none` drives 2 episodes on
+    the DAgger seeds, the expert labels them, they join the recording, and `none_dagger` trains on all 4."""
+    folder = tiny_run[0]
+    plan = TINY.replace('name = "tiny"', 'name = "tiny_dagger"').replace(
+        '["none", "fvlmoe"]', '["none", "none_dagger"]'
+    )
+    plan = plan.replace("[record]\n", "[record]\ndecode = true\n")
+    (folder / "tiny_dagger.toml").write_text(
+        plan + '[variants.none_dagger]\ndagger_of = "none"\n[dagger]\nepisodes = 2\n'
+    )
+    done = (
+        "data/press_pump",
+        "data/press_pump_force_traces.npy",
+        "tokenizer",
+        "stages/record__press_pump.json",
+        "stages/tokenizer.json",
+        "train/press_pump/none",
+        "stages/train__press_pump__none.json",
+        "results/cells/press_pump__none__nominal.json",
+        "results/references",
+    )  # `none` trained and evaluated
+    for path in done:
+        (folder / "dagger" / path).parent.mkdir(parents=True, exist_ok=True)
+        copy = shutil.copytree if (folder / "out" / path).is_dir() else shutil.copy2
+        copy(folder / "out" / path, folder / "dagger" / path)
+    bench("run", "tiny_dagger.toml", "--output", "dagger", cwd=folder)
+    assert sorted(p.name for p in (folder / "dagger" / "logs").iterdir()) == [
+        "dagger__press_pump__none.log", "decode__press_pump.log", "eval__press_pump__none_dagger__nominal.log",
+        "train__press_pump__none_dagger.log"]  # fmt: skip
+    round_ = folder / "dagger" / "dagger" / "press_pump" / "none"
+    assert sorted(p.name for p in (round_ / "labels").iterdir()) == ["seed_200000.npz", "seed_200001.npz"]
+    decoded = LeRobotDataset("local/forcesim_press_pump", root=folder / "dagger" / "data" / "press_pump__images")
+    labelled = LeRobotDataset("local/forcesim_press_pump_labelled", root=round_ / "labelled")
+    merged = LeRobotDataset("local/forcesim_press_pump", root=round_ / "aggregated")
+    assert merged.meta.total_episodes == 4 and merged.meta.features == decoded.meta.features
+    assert merged.meta.total_frames == decoded.meta.total_frames + labelled.meta.total_frames
+    label = np.load(round_ / "labels" / "seed_200000.npz")["action"][0]
+    np.testing.assert_array_equal(merged[decoded.meta.total_frames]["action"].numpy(), label)
+    cells = folder / "dagger" / "results" / "cells"
+    base, dagger = (
+        json.loads((cells / f"press_pump__{run}__nominal.json").read_text()) for run in ("none", "none_dagger")
+    )
+    assert dagger["policy"] == "none_dagger" and dagger["train_seed"] == base["train_seed"] == 1000
+    assert dagger["dagger"]["labelled_run"] == "none" and dagger["dagger"]["seeds"] == [200_000, 200_001]
+    assert dagger["dagger"]["episodes"] == 2 and dagger["dagger"]["frames"] == labelled.meta.total_frames
+    assert 0 <= dagger["dagger"]["policy_successes"] <= 2 and dagger["checkpoint_sha256"] != base["checkpoint_sha256"]
+    config = json.loads((folder / "dagger" / "train" / "press_pump" / "none_dagger" / "checkpoints" / "last"
+                         / "pretrained_model" / "train_config.json").read_text())  # fmt: skip
+    assert config["dataset"]["root"] == str(round_ / "aggregated")
+    report = (folder / "dagger" / "results" / "report.md").read_text()
+    assert "- none_dagger: none trained again (same settings and training seeds) on the recording plus 2" in report
 
 
 def test_the_router_command_profiles_a_trained_fvlmoe_checkpoint_and_refuses_others(tiny_run, capsys):

@@ -7,6 +7,8 @@ from lerobot_env_forcesim.env import ACTION_LIMIT, ForceSimEnv
 from lerobot_env_forcesim.expert_labels import ShadowExpert, labelled_dataset, main
 from lerobot_env_forcesim.experts import make_expert, run_episode
 
+CAMERA_KEYS = ["observation.images.front", "observation.images.wrist"]
+
 
 @pytest.mark.parametrize("task", ["insert_plug", "press_pump", "wipe_board"])
 def test_shadowing_the_experts_own_episode_labels_every_step_with_its_action(make_env, task):
@@ -121,6 +123,17 @@ def test_the_labelled_episodes_make_a_dataset_of_the_expert_actions(labelled, tm
     np.testing.assert_array_equal(np.stack(frames["action"])[: len(taken[7])], np.load(folder / "seed_7.npz")["action"])
     assert dataset[0]["task"] == "press the pump head all the way down and release it"
     assert dataset.meta.features["observation.force"]["names"] == ["fx", "fy", "fz", "tx", "ty", "tz"]
+
+
+def test_images_make_the_labelled_dataset_of_a_decoded_recording(labelled, tmp_path, capsys):
+    folder, taken = labelled
+    assert main(["--labels", str(folder), "--root", str(tmp_path / "images"), "--images"]) == 0
+    dataset = LeRobotDataset("local/forcesim_press_pump_labelled", root=tmp_path / "images")
+    assert dataset.meta.video_keys == [] and dataset.meta.image_keys == CAMERA_KEYS
+    assert {key: dataset.meta.features[key]["dtype"] for key in CAMERA_KEYS} == dict.fromkeys(CAMERA_KEYS, "image")
+    frame = dataset[len(taken[7])]  # the second episode's first frame: the stored image, losslessly
+    stored = (frame["observation.images.wrist"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+    np.testing.assert_array_equal(stored, np.load(folder / "seed_8.npz")["images.wrist"][0])
 
 
 def test_the_dataset_cli_refuses_an_empty_folder_an_existing_root_and_mixed_episodes(labelled, tmp_path, capsys):
