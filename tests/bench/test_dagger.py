@@ -3,6 +3,7 @@
 import json
 
 import pytest
+from bench_argv import option
 from bench_cells import cell
 from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
@@ -19,11 +20,6 @@ DAGGER = (
     "[record]\ndecode = true\n[train]\nseeds = 2\n[dagger]\nepisodes = 30\nseed = 300000\n"
 )
 LAYOUT = Layout(commands.Path("/o"), commands.Path("/r"))
-
-
-def option(argv, name):
-    (value,) = [arg.split("=", 1)[1] for arg in argv if arg.startswith(f"--{name}=")]
-    return value
 
 
 def test_a_dagger_variant_takes_its_base_policys_settings_and_pairs_runs_by_training_seed():

@@ -1,6 +1,7 @@
 """Training seeds, the validation split, capacity controls and decoded recordings, from plan to command line."""
 
 import pytest
+from bench_argv import option
 from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.ownership import stage_definitions
@@ -17,11 +18,6 @@ CONTROLS = (
     "[train.policy]\nexpert_width = 64\nexpert_mlp_dim = 64\n"
 )
 LAYOUT = Layout(commands.Path("/o"), commands.Path("/r"))
-
-
-def option(argv, name):
-    (value,) = [arg.split("=", 1)[1] for arg in argv if arg.startswith(f"--{name}=")]
-    return value
 
 
 def test_each_policy_is_trained_once_per_training_seed_under_its_own_run_name():
