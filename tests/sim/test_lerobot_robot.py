@@ -16,7 +16,7 @@ from lerobot_robot_ft import SensorError, WithFTSensorConfig
 
 from lerobot_robot_ft import ConfigError
 
-TASK, SIZE, FPS, EPISODE_S = "press_pump", 32, 20, 4.0  # 80 frames an episode, fewer under load
+TASK, SIZE, FPS, EPISODE_S = "press_pump", 32, 20, 4.0  # 80 frames an episode
 
 
 def expert_episode(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -30,16 +30,33 @@ def expert_episode(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
 
 
+class ControlStepClock:
+    """A stand-in for the ``time`` module of lerobot-record's loop: each ``perf_counter()`` reading is one
+    control period after the last, whatever the wall clock did."""
+
+    def __init__(self, fps: int) -> None:
+        self.fps, self.readings = fps, 0
+
+    def perf_counter(self) -> float:
+        self.readings += 1
+        return self.readings / self.fps
+
+
 def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, monkeypatch):
     from lerobot.configs.dataset import DatasetRecordConfig
     from lerobot.scripts.lerobot_record import RecordConfig, record
 
     from force_adapter_lerobot.tools.split_force import split_force
 
+    import lerobot.scripts.lerobot_record as lerobot_record
+
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
+    # Both episode clocks count control steps, so that a loaded machine records the same frames: the
+    # robot's (real_time=False) and lerobot-record's loop clock, whose every reading is one period on.
+    monkeypatch.setattr(lerobot_record, "time", ControlStepClock(FPS))
     arm = ForceSimRobotConfig(
         task=TASK, image_size=SIZE, fps=FPS, episode_time_s=EPISODE_S, calibration_dir=tmp_path,
-        metrics_path=str(tmp_path / "metrics.jsonl"),
+        metrics_path=str(tmp_path / "metrics.jsonl"), real_time=False,
     )  # fmt: skip
     robot = WithFTSensorConfig(robot=arm, sensor=ForceSimSensorConfig(), calibration_dir=tmp_path, max_age_s=0.1)
     dataset = DatasetRecordConfig(
@@ -63,10 +80,8 @@ def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, 
     for episode in (0, 1):
         state, force, action = expert_episode(episode)  # each episode is the next seed
         mine = index == episode
-        n = min(mine.sum(), len(state))
-        # frames recorded in real time: fewer on a loaded machine (4 at 0.77 Hz once, a CI run beside the rest of
-        # the suite), the same sequence
-        assert n >= 3
+        n = min(len(state), int(EPISODE_S * FPS))  # the expert's episode, or as much of it as fits the time
+        assert mine.sum() == n
         np.testing.assert_allclose(states[mine][:n], state[:n], atol=1e-6)
         np.testing.assert_allclose(actions[mine][:n], action[:n], atol=1e-6)
         np.testing.assert_allclose(forces[mine][:n] + bias, force[:n], atol=1e-5)
