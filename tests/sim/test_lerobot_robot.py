@@ -48,7 +48,7 @@ def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, 
 
     from force_adapter_lerobot.tools.split_force import split_force
 
-    import lerobot.scripts.lerobot_record as lerobot_record
+    from lerobot.scripts import lerobot_record
 
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
     # Both episode clocks count control steps, so that a loaded machine records the same frames: the
