@@ -12,9 +12,7 @@ from lerobot_env_forcesim.experts import make_expert, run_episode
 from lerobot_env_forcesim.ft_sensor import ForceSimSensorConfig
 from lerobot_env_forcesim.record import dataset_features
 from lerobot_env_forcesim.robot import ForceSimRobot, ForceSimRobotConfig, live_robot
-from lerobot_robot_ft import SensorError, WithFTSensorConfig
-
-from lerobot_robot_ft import ConfigError
+from lerobot_robot_ft import ConfigError, SensorError, WithFTSensorConfig
 
 TASK, SIZE, FPS, EPISODE_S = "press_pump", 32, 20, 4.0  # 80 frames an episode
 
@@ -44,11 +42,10 @@ class ControlStepClock:
 
 def test_lerobot_record_on_the_simulator_records_the_experts_episodes(tmp_path, monkeypatch):
     from lerobot.configs.dataset import DatasetRecordConfig
+    from lerobot.scripts import lerobot_record
     from lerobot.scripts.lerobot_record import RecordConfig, record
 
     from force_adapter_lerobot.tools.split_force import split_force
-
-    from lerobot.scripts import lerobot_record
 
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
     # Both episode clocks count control steps, so that a loaded machine records the same frames: the
