@@ -27,6 +27,15 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
         assert cell.read_bytes() == (RESULTS / "paper" / "cells" / cell.name).read_bytes(), cell.name
 
 
+def test_the_dagger_plans_base_cells_are_recipe_replans_cells():
+    """recipe_dagger's base runs are recipe_replan's runs (tests/bench/test_dagger.py), so their cells are taken
+    from its results rather than trained and evaluated again."""
+    base = [f"press_pump__{run}__nominal.json" for run in ("none", "fvlmoe")]
+    for name in base:
+        committed = RESULTS / "recipe_dagger" / "cells" / name
+        assert committed.read_bytes() == (RESULTS / "recipe_replan" / "cells" / name).read_bytes(), name
+
+
 @pytest.mark.parametrize(
     "name",
     [
@@ -39,6 +48,7 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
         "recipe_data",
         "recipe_replan",
         "recipe_camera",
+        "recipe_dagger",
     ],
 )
 def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
