@@ -41,6 +41,7 @@ from force_adapter.fusions import FUSIONS
 NOMINAL, FORCE_ZERO, FORCE_REPLAY, NOISY_SENSOR = "nominal", "force_zero", "force_replay", "noisy_sensor"
 VARIANT_PREFIX = "variant_"
 VALIDATION, EVALUATION = "validation", "evaluation"
+RECORDING = "recording"  # the seeds a recording may use, beside the two splits
 STEP_PREFIX = "step_"  # step_<n>: the nominal condition evaluated with the checkpoint of training step n (eval.curve)
 FAULT_PREFIX = "fault_"  # fault_<name>_<severity>: the nominal scene under one sensor fault (eval.faults)
 ACTIONS_PREFIX = "actions_"  # actions_<k>: the nominal condition replanning after k actions (eval.action_steps)
@@ -538,13 +539,8 @@ def _check_dagger(plan: Plan) -> None:
             f"plan: dagger.episodes must be > 0 and dagger.seed >= 0, got {plan.dagger.episodes} and {plan.dagger.seed}"
         )
     labelled = range(plan.dagger.seed, plan.dagger.seed + plan.dagger.episodes)
-    others = {
-        "recording": range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes),
-        VALIDATION: range(plan.eval.validation_seed, plan.eval.validation_seed + plan.eval.episodes),
-        EVALUATION: range(plan.eval.seed, plan.eval.seed + plan.eval.episodes),
-    }
-    for what, seeds in others.items():
-        if labelled.start < seeds.stop and seeds.start < labelled.stop:
+    for what, seeds in _seed_ranges(plan).items():
+        if _overlap(labelled, seeds):
             raise ValueError(
                 f"plan: the DAgger seeds {labelled.start}..{labelled.stop - 1} overlap the {what} seeds "
                 f"{seeds.start}..{seeds.stop - 1}; move dagger.seed"
@@ -564,15 +560,27 @@ def _check_sensor(where: str, options: dict[str, Any]) -> None:
         raise ValueError(f"plan: {where}: {error}") from None
 
 
+def _seed_ranges(plan: Plan) -> dict[str, range]:
+    """The episode seeds recording may use (up to 3 x its episodes attempts), validation's and evaluation's."""
+    return {
+        RECORDING: range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes),
+        VALIDATION: range(plan.eval.validation_seed, plan.eval.validation_seed + plan.eval.episodes),
+        EVALUATION: range(plan.eval.seed, plan.eval.seed + plan.eval.episodes),
+    }
+
+
+def _overlap(first: range, second: range) -> bool:
+    return first.start < second.stop and second.start < first.stop
+
+
 def _check_seed_ranges(plan: Plan) -> None:
     """The seeds the cells meet are disjoint from those recording may use, and validation seeds end before
     the evaluation seeds start (so no plan's validation meets the evaluation of a plan with the same
     ``eval.seed``)."""
     if plan.eval.split not in (VALIDATION, EVALUATION):
         raise ValueError(f"plan: eval.split must be {VALIDATION!r} or {EVALUATION!r}, got {plan.eval.split!r}")
-    recorded = range(plan.record.seed, plan.record.seed + 3 * plan.record.episodes)
-    validated = range(plan.eval.validation_seed, plan.eval.validation_seed + plan.eval.episodes)
-    evaluated = range(plan.eval.seed, plan.eval.seed + plan.eval.episodes)
+    ranges = _seed_ranges(plan)
+    recorded, validated, evaluated = ranges[RECORDING], ranges[VALIDATION], ranges[EVALUATION]
     if plan.eval.split == VALIDATION and validated.stop > evaluated.start:
         raise ValueError(
             f"plan: validation seeds {validated.start}..{validated.stop - 1} must end before the evaluation seeds "
@@ -580,7 +588,7 @@ def _check_seed_ranges(plan: Plan) -> None:
         )
     name, key, seeds = (VALIDATION, "eval.validation_seed", validated) if plan.eval.split == VALIDATION else (
         EVALUATION, "eval.seed", evaluated)  # fmt: skip
-    if recorded.start < seeds.stop and seeds.start < recorded.stop:
+    if _overlap(recorded, seeds):
         raise ValueError(
             f"plan: {name} seeds {seeds.start}..{seeds.stop - 1} overlap the seeds recording may use "
             f"({recorded.start}..{recorded.stop - 1}, up to 3 x record.episodes attempts); move {key}"
