@@ -57,6 +57,19 @@ batch_size = 2
 """
 
 
+# The tiny run's recording and tokenizer, with their markers: what a plan on the same data need not run again.
+RECORDED = ("data/press_pump", "data/press_pump_force_traces.npy", "tokenizer", "stages/record__press_pump.json",
+            "stages/tokenizer.json")  # fmt: skip
+
+
+def copy_finished(source: Path, target: Path, paths) -> None:
+    """Copy a run's finished outputs (files or folders, relative to its output folder) into another's."""
+    for path in paths:
+        (target / path).parent.mkdir(parents=True, exist_ok=True)
+        copy = shutil.copytree if (source / path).is_dir() else shutil.copy2
+        copy(source / path, target / path)
+
+
 def bench(*args, cwd):
     done = subprocess.run([str(BIN / "force-adapter-bench"), *args], cwd=cwd, capture_output=True, text=True,
                           timeout=900, check=False)  # fmt: skip
@@ -106,11 +119,7 @@ def test_training_seeds_validation_seeds_and_a_decoded_recording_through_the_rea
     plan = plan.replace("[record]\n", "[record]\ndecode = true\n").replace("[train]\n", "[train]\nseeds = 2\n")
     plan = plan.replace("[eval]\n", "[eval]\nsplit = 'validation'\nvalidation_seed = 70000\ncurve = [2]\n")
     (folder / "tiny_seeds.toml").write_text(plan)
-    for done in ("data/press_pump", "data/press_pump_force_traces.npy", "tokenizer", "stages/record__press_pump.json",
-                 "stages/tokenizer.json"):  # the same recording and tokenizer: finished stages, not run again  # fmt: skip
-        (folder / "seeds" / done).parent.mkdir(parents=True, exist_ok=True)
-        copy = shutil.copytree if (folder / "out" / done).is_dir() else shutil.copy2
-        copy(folder / "out" / done, folder / "seeds" / done)
+    copy_finished(folder / "out", folder / "seeds", RECORDED)  # finished stages, not run again
     bench("run", "tiny_seeds.toml", "--output", "seeds", cwd=folder)
     assert not (folder / "seeds" / "logs" / "record__press_pump.log").exists()
     cells, video = folder / "seeds" / "results" / "cells", folder / "out" / "results" / "cells"
@@ -151,21 +160,9 @@ def test_a_dagger_round_through_the_real_clis(tiny_run):
     (folder / "tiny_dagger.toml").write_text(
         plan + '[variants.none_dagger]\ndagger_of = "none"\n[dagger]\nepisodes = 2\n'
     )
-    done = (
-        "data/press_pump",
-        "data/press_pump_force_traces.npy",
-        "tokenizer",
-        "stages/record__press_pump.json",
-        "stages/tokenizer.json",
-        "train/press_pump/none",
-        "stages/train__press_pump__none.json",
-        "results/cells/press_pump__none__nominal.json",
-        "results/references",
-    )  # `none` trained and evaluated
-    for path in done:
-        (folder / "dagger" / path).parent.mkdir(parents=True, exist_ok=True)
-        copy = shutil.copytree if (folder / "out" / path).is_dir() else shutil.copy2
-        copy(folder / "out" / path, folder / "dagger" / path)
+    done = (*RECORDED, "train/press_pump/none", "stages/train__press_pump__none.json",
+            "results/cells/press_pump__none__nominal.json", "results/references")  # `none` trained and evaluated  # fmt: skip
+    copy_finished(folder / "out", folder / "dagger", done)
     bench("run", "tiny_dagger.toml", "--output", "dagger", cwd=folder)
     assert sorted(p.name for p in (folder / "dagger" / "logs").iterdir()) == [
         "dagger__press_pump__none.log", "decode__press_pump.log", "eval__press_pump__none_dagger__nominal.log",
