@@ -209,8 +209,10 @@ def _dagger(plan: Plan, layout: Layout, runner: ProcessRunner, device: str, task
     runner.run(commands.labelled_dataset_argv(plan, layout, task, run), layout.log(stage))
     runner.run(commands.merge_argv(plan, layout, task, run), layout.log(stage))
     policy = summarize_metrics(folder / "metrics.jsonl", plan.dagger.seeds)  # how the labelled policy did
+    trained = json.loads(layout.stage_record(f"train/{task}/{run}").read_text())  # the checkpoint that drove
     _mark(layout, stage, wall_s=time.perf_counter() - start, episodes=len(labelled),
-          policy_successes=policy["successes"], frames=_frames(folder / "labelled"))  # fmt: skip
+          policy_successes=policy["successes"], frames=_frames(folder / "labelled"),
+          labelled_sha256=trained.get("checkpoint_sha256"))  # fmt: skip
 
 
 def _frames(dataset_root: Path) -> int:

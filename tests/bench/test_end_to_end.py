@@ -184,6 +184,7 @@ def test_a_dagger_round_through_the_real_clis(tiny_run):
     assert dagger["dagger"]["labelled_run"] == "none" and dagger["dagger"]["seeds"] == [200_000, 200_001]
     assert dagger["dagger"]["episodes"] == 2 and dagger["dagger"]["frames"] == labelled.meta.total_frames
     assert 0 <= dagger["dagger"]["policy_successes"] <= 2 and dagger["checkpoint_sha256"] != base["checkpoint_sha256"]
+    assert dagger["dagger"]["labelled_sha256"] == base["checkpoint_sha256"]  # the base checkpoint that drove
     config = json.loads((folder / "dagger" / "train" / "press_pump" / "none_dagger" / "checkpoints" / "last"
                          / "pretrained_model" / "train_config.json").read_text())  # fmt: skip
     assert config["dataset"]["root"] == str(round_ / "aggregated")
