@@ -96,7 +96,8 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
                 name = f"dagger/{task}/{base}"
                 wanted = (task, run) in untrained and not _finished(layout, name)
                 work = lambda t=task, b=base: _dagger(plan, layout, runner, device, t, b)
-                stages.append(Stage(name, work if wanted else None, needs=(f"train/{task}/{base}", sources[task])))
+                trained = (f"train/{task}/{base}",) if (task, base) in trains else ()  # no stage once all is done
+                stages.append(Stage(name, work if wanted else None, needs=(*trained, sources[task])))
                 needs = (name, "tokenizer")
             if plan.force_windows(run) != (1, 0):  # one dataset with windows for all of a policy's runs
                 policy = plan.policy_of(run)

@@ -114,9 +114,12 @@ def test_a_fresh_machine_trains_a_base_run_again_only_while_its_round_is_unfinis
     assert {"train/press_pump/wide", "train/press_pump/wide_seed1001", "dagger/press_pump/wide"} <= set(to_run)
     assert not any(name.startswith(("train/press_pump/none", "eval/press_pump/wide/")) for name in to_run)
     mark(layout, "dagger/press_pump/wide", episodes=30)  # this round is done: its base is not needed again
-    to_run = [s.name for s in build_stages(plan, layout, ProcessRunner({}), "cpu") if s.has_work]
+    stages = build_stages(plan, layout, ProcessRunner({}), "cpu")
+    to_run = [s.name for s in stages if s.has_work]
     assert "train/press_pump/wide" not in to_run and "dagger/press_pump/wide" not in to_run
     assert {"train/press_pump/wide_seed1001", "train/press_pump/wide_dagger", "decode/press_pump"} <= set(to_run)
+    assert {need for s in stages for need in s.needs} <= {s.name for s in stages}  # what the scheduler asks
+    assert stages[[s.name for s in stages].index("dagger/press_pump/wide")].needs == ("decode/press_pump",)
 
 
 def test_a_round_is_defined_by_its_commands_and_its_base_training():
