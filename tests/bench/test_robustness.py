@@ -66,4 +66,5 @@ def test_the_robustness_plan_sweeps_five_faults_at_three_severities_on_validatio
     augmented = plan.adapter_options("fvlmoe_augmented")["augmentation"]
     middle = {**plan.eval.faults["noise"][1], **plan.eval.faults["offset"][1], **plan.eval.faults["scale"][1]}
     assert augmented == middle  # trained on the middle severities of the faults it can draw
+    assert plan.adapter_options("fvlmoe_floored") == {**plan.adapter_options("fvlmoe"), "force_std_floor": 1.0}
     assert plan.conditions("press_pump", "none") == ["nominal"] and len(plan.conditions("press_pump", "fvlmoe")) == 16
