@@ -1,11 +1,13 @@
 """The robustness sweep: each force-reading policy under each sensor fault and severity, against the
 policy without force, in the plan, the command lines and the report."""
 
+from pathlib import Path
+
 import pytest
 from bench_cells import cell, write_cells
 from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan import load_plan, parse_plan
 from force_adapter_bench.report import write_report
 
 PLAN = parse_plan(
@@ -58,8 +60,6 @@ def test_the_report_tests_each_severity_against_the_policy_without_force_and_plo
 
 
 def test_the_robustness_plan_sweeps_five_faults_at_three_severities_on_validation_seeds():
-    from force_adapter_bench.plan import load_plan
-
     plan = load_plan("robustness")
     assert plan.eval.split == "validation" and set(plan.eval.faults) == {"noise", "offset", "scale", "delay", "dropout"}
     assert all(len(severities) == 3 for severities in plan.eval.faults.values())
@@ -68,3 +68,17 @@ def test_the_robustness_plan_sweeps_five_faults_at_three_severities_on_validatio
     assert augmented == middle  # trained on the middle severities of the faults it can draw
     assert plan.adapter_options("fvlmoe_floored") == {**plan.adapter_options("fvlmoe"), "force_std_floor": 1.0}
     assert plan.conditions("press_pump", "none") == ["nominal"] and len(plan.conditions("press_pump", "fvlmoe")) == 16
+
+
+def test_the_robustness_evaluation_plans_runs_are_the_robustness_plans_on_the_evaluation_seeds():
+    final, sweep, layout = load_plan("robustness_evaluation"), load_plan("robustness"), Layout(Path("/o"), Path("/r"))
+    assert final.runs == ("none", "fvlmoe", "fvlmoe_augmented")
+    for run in final.runs:  # the checkpoints chosen on validation seeds, not trained again
+        assert commands.train_argv(final, layout, "press_pump", run, "cpu") == commands.train_argv(
+            sweep, layout, "press_pump", run, "cpu"
+        )
+    assert commands.record_argv(final, layout, "press_pump") == commands.record_argv(sweep, layout, "press_pump")
+    assert final.eval.faults == sweep.eval.faults and final.eval.split == "evaluation"
+    assert set(final.eval.seeds).isdisjoint(sweep.eval.seeds) and final.eval.seeds == load_plan("paper").eval.seeds
+    faults = list(sweep.eval.fault_conditions())
+    assert final.conditions("press_pump", "fvlmoe_augmented") == ["nominal", "noisy_sensor", *faults]
