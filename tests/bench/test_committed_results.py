@@ -50,6 +50,7 @@ def test_the_dagger_plans_base_cells_are_recipe_replans_cells():
         "recipe_camera",
         "recipe_dagger",
         "robustness",
+        "robustness_evaluation",
     ],
 )
 def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
