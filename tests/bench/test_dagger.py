@@ -119,7 +119,7 @@ def test_a_fresh_machine_trains_a_base_run_again_only_while_its_round_is_unfinis
     assert "train/press_pump/wide" not in to_run and "dagger/press_pump/wide" not in to_run
     assert {"train/press_pump/wide_seed1001", "train/press_pump/wide_dagger", "decode/press_pump"} <= set(to_run)
     assert {need for s in stages for need in s.needs} <= {s.name for s in stages}  # what the scheduler asks
-    assert stages[[s.name for s in stages].index("dagger/press_pump/wide")].needs == ("decode/press_pump",)
+    assert {s.name: s for s in stages}["dagger/press_pump/wide"].needs == ("decode/press_pump",)
 
 
 def test_a_round_is_defined_by_its_commands_and_its_base_training():

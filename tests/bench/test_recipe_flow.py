@@ -17,9 +17,9 @@ def test_recipe_flows_fvlmoe_is_recipe_replans_run_and_its_draws_are_the_only_ch
         replan, LAYOUT, "press_pump", "fvlmoe", "nominal", "cpu"
     )
     drawn = commands.train_argv(flow, LAYOUT, "press_pump", "fvlmoe_flow4", "cpu")
-    added = [a for a in drawn if a not in base and not a.startswith(("--output_dir=", "--job_name="))]
-    removed = [a for a in base if a not in drawn and not a.startswith(("--output_dir=", "--job_name="))]
-    assert (added, removed) == (["--policy.force_adapter.flow_samples=4"], [])
+    assert [a for a in drawn if a not in base] == [
+        "--policy.force_adapter.flow_samples=4", "--output_dir=/o/train/press_pump/fvlmoe_flow4"]  # fmt: skip
+    assert [a for a in base if a not in drawn] == ["--output_dir=/o/train/press_pump/fvlmoe"]
     assert flow.eval.split == "validation" and flow.eval.curve == [1500, 3000, 4500]
     assert flow.conditions("press_pump", "fvlmoe") == flow.conditions("press_pump", "fvlmoe_flow4") == [
         "nominal", "step_1500", "step_3000", "step_4500"]  # fmt: skip
