@@ -33,8 +33,10 @@ LABEL_NAME = re.compile(r"seed_(\d+)\.npz")
 
 class ShadowExpert:
     """The task's expert, its setpoint kept at the env's: a label is the delta the expert would command from
-    where the env's setpoint is now, whoever moved it there. On the expert's own episode the labels are its
-    actions (tested); its phases follow the observations (the tool above the target, the force, the motion)."""
+    where the env's setpoint is now, whoever moved it there. Its phases follow the observations (the tool
+    above the target, the force, the motion) and, where the expert has a `follow` rule (press_pump), the
+    state the policy brought: on the head it presses, however it got there. On the expert's own episode
+    the labels are its actions (tested)."""
 
     def __init__(self, task: str, use_force: bool = True) -> None:
         self.expert = make_expert(task, use_force)
@@ -45,6 +47,7 @@ class ShadowExpert:
     def label(self, env: ForceSimEnv, observation: dict) -> np.ndarray:
         """The expert's action [6] for ``observation``, the state ``env`` is in now."""
         self.expert.setpoint = env.target_pos.copy()
+        self.expert.follow(np.asarray(observation["agent_pos"][:3], np.float64), np.asarray(observation["force"]))
         return self.expert.act(observation)
 
 

@@ -40,6 +40,10 @@ class Expert:
     def go(self, phase: str) -> None:
         self.phase, self.steps_in_phase = phase, 0
 
+    def follow(self, tcp: np.ndarray, force: np.ndarray) -> None:
+        """Shadowing a policy (`expert_labels.py`): take up the phase the state is in when the policy, not
+        this expert, brought it there. By default the phase machine runs on as when the expert drives."""
+
     def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
@@ -88,6 +92,24 @@ class PressPumpExpert(Expert):
     """
 
     STROKE, CONTACT_N = 0.015, 1.0
+    ON_HEAD, BELOW_HOVER = 0.01, 0.003  # m: the pusher's axis this near the head's; the setpoint below hovering
+    STROKE_DONE = 0.95  # the task's success threshold on the stroke
+
+    def follow(self, tcp: np.ndarray, force: np.ndarray) -> None:
+        """Press whenever the tool is over the head with the stroke unfinished and touches it or is commanded
+        below the hover point, however it got there; release once the stroke is done. The stroke reached
+        is the task's (privileged: a labeller may read it, a policy may not). On the expert's own episode
+        no jump fires: it presses from the hover point and releases on the hard stop, after the stroke is
+        done (tested)."""
+        hover_z = self.target[2] + 0.012
+        over = np.linalg.norm(tcp[:2] - self.target[:2]) < self.ON_HEAD
+        on_head = over and (force[2] > self.CONTACT_N or self.setpoint[2] < hover_z - self.BELOW_HOVER)
+        stroke_done = self.env.task.pressed >= self.STROKE_DONE
+        if self.phase == "approach" and stroke_done:
+            self.go("release")
+        elif self.phase != "press" and on_head and not stroke_done:
+            self.go("press")
+            self.last_z = tcp[2]
 
     def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
         above = self.target + np.array([0, 0, 0.012])

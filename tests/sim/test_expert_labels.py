@@ -10,8 +10,11 @@ from lerobot_env_forcesim.experts import make_expert, run_episode
 CAMERA_KEYS = ["observation.images.front", "observation.images.wrist"]
 
 
-@pytest.mark.parametrize("task", ["insert_plug", "press_pump", "wipe_board"])
-def test_shadowing_the_experts_own_episode_labels_every_step_with_its_action(make_env, task):
+# press_pump's on-the-head rule on 20 seeds: a looser one fired on 5 of them while the tool settled below hovering
+@pytest.mark.parametrize(
+    ("task", "seed"), [("insert_plug", 3), *(("press_pump", s) for s in range(20)), ("wipe_board", 3)]
+)
+def test_shadowing_the_experts_own_episode_labels_every_step_with_its_action(make_env, task, seed):
     env = make_env(task, cameras=())
     shadow, actions, labels = ShadowExpert(task), [], []
 
@@ -21,7 +24,7 @@ def test_shadowing_the_experts_own_episode_labels_every_step_with_its_action(mak
         labels.append(shadow.label(env, observation))
         actions.append(action)
 
-    info = run_episode(env, make_expert(task), seed=3, on_step=compare)
+    info = run_episode(env, make_expert(task), seed=seed, on_step=compare)
     assert info["is_success"] and len(labels) > 20
     np.testing.assert_allclose(np.stack(labels), np.stack(actions), atol=1e-6)
 
@@ -39,6 +42,33 @@ def test_a_label_is_the_experts_move_from_the_envs_setpoint_not_its_own(make_env
     label = shadow.label(env, observation)
     np.testing.assert_allclose(label[:3], above - env.target_pos, atol=1e-6)
     np.testing.assert_allclose(own.act(observation)[:3] - label[:3], [0.004, -0.004, 0.004], atol=1e-6)
+
+
+def test_on_the_head_the_shadow_presses_until_the_stroke_is_done_however_the_policy_got_there(make_env):
+    """A policy that comes down 4 mm beside the hover point and lifts mid-stroke: every label on the head says
+    press (the phase machine alone said "back to the hover point"); once the stroke is done, lift off."""
+    env = make_env("press_pump", cameras=())
+    observation, _ = env.reset(seed=1)
+    shadow = ShadowExpert("press_pump")
+    shadow.reset(env, observation)
+    goal = env.perceived_target() + np.array([0.004, 0, -0.03])
+    on_head, lifted = [], False
+    for _ in range(150):
+        label = shadow.label(env, observation)
+        if observation["force"][2] > 1.0:
+            on_head.append(label[:3])
+        if env.task.pressed >= 0.95:
+            break
+        speed = 0.01 if env.target_pos[2] > goal[2] + 0.06 else 0.002  # fast from the start 40 cm up, then slow
+        move = np.clip(goal - env.target_pos, -speed, speed)
+        if env.task.pressed > 0.4 and not lifted:
+            move, lifted = np.array([0, 0, 0.002]), True
+        observation, *_ = env.step(np.concatenate([move, np.zeros(3)]).astype(np.float32))
+    assert env.task.pressed >= 0.95 and lifted and len(on_head) > 5
+    np.testing.assert_allclose(np.stack(on_head), [[0, 0, -0.001]] * len(on_head), atol=1e-6)
+    late = ShadowExpert("press_pump")  # one that starts shadowing now, in its approach phase
+    late.reset(env, observation)
+    assert late.label(env, observation)[2] == pytest.approx(ACTION_LIMIT[2])  # lift off, as fast as allowed
 
 
 def drive(env, seed, steps=None):
