@@ -92,7 +92,9 @@ class PressPumpExpert(Expert):
     """
 
     STROKE, CONTACT_N = 0.015, 1.0
-    ON_HEAD, BELOW_HOVER = 0.01, 0.003  # m: the pusher's axis this near the head's; the setpoint below hovering
+    # m: the pusher's axis this near the head's presses it through (the 15 mm pusher overlaps the 22 mm head;
+    # tested from 30 mm off); the setpoint this far below hovering
+    ON_HEAD, BELOW_HOVER = 0.03, 0.003
     STROKE_DONE = 0.95  # the task's success threshold on the stroke
 
     def follow(self, tcp: np.ndarray, force: np.ndarray) -> None:

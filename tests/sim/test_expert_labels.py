@@ -45,13 +45,13 @@ def test_a_label_is_the_experts_move_from_the_envs_setpoint_not_its_own(make_env
 
 
 def test_on_the_head_the_shadow_presses_until_the_stroke_is_done_however_the_policy_got_there(make_env):
-    """A policy that comes down 4 mm beside the hover point and lifts mid-stroke: every label on the head says
+    """A policy that comes down 20 mm beside the hover point and lifts mid-stroke: every label on the head says
     press (the phase machine alone said "back to the hover point"); once the stroke is done, lift off."""
     env = make_env("press_pump", cameras=())
     observation, _ = env.reset(seed=1)
     shadow = ShadowExpert("press_pump")
     shadow.reset(env, observation)
-    goal = env.perceived_target() + np.array([0.004, 0, -0.03])
+    goal = env.perceived_target() + np.array([0.02, 0, -0.03])  # the expert presses through from 30 mm off
     on_head, lifted = [], False
     for _ in range(150):
         label = shadow.label(env, observation)
@@ -69,6 +69,20 @@ def test_on_the_head_the_shadow_presses_until_the_stroke_is_done_however_the_pol
     late = ShadowExpert("press_pump")  # one that starts shadowing now, in its approach phase
     late.reset(env, observation)
     assert late.label(env, observation)[2] == pytest.approx(ACTION_LIMIT[2])  # lift off, as fast as allowed
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_expert_presses_the_head_through_from_the_on_head_distance_off_its_axis(make_env, seed):
+    env = make_env("press_pump", cameras=())
+    expert = make_expert("press_pump")
+    observation, _ = env.reset(seed=seed)
+    expert.reset(env, observation)
+    expert.target = expert.target + expert.ON_HEAD * np.array([np.cos(seed), np.sin(seed), 0])
+    for _ in range(env.task.max_steps):
+        observation, _, terminated, _, info = env.step(expert.act(observation))
+        if terminated:
+            break
+    assert info["is_success"]
 
 
 def drive(env, seed, steps=None):
