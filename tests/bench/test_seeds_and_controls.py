@@ -240,6 +240,37 @@ def test_the_recipe_study_is_the_paper_plans_recipe_on_validation_seeds():
     assert recipe.eval.curve and max(recipe.eval.curve) < recipe.train.steps
 
 
+def test_the_claims_plans_first_press_pump_runs_are_robustness_and_recipe_replan_runs(tmp_path):
+    """So a machine that ran those plans can lend claims their trainings, and robustness_evaluation's
+    nominal cells (seed 1000, evaluation seeds) are claims' own."""
+    from lerobot_env_forcesim.tasks import TASKS
+
+    from force_adapter_lerobot.tools.tokenizer import build_tokenizer
+
+    claims = load_plan("claims")
+    lenders = {1000: load_plan("robustness"), 1001: load_plan("recipe_replan")}
+    for policy in ("none", "fvlmoe"):
+        for seed, lender in lenders.items():
+            run = policy if seed == claims.train.seed else f"{policy}_seed{seed}"
+            argv, lent = (
+                commands.train_argv(p, LAYOUT, "press_pump", r, "cpu") for p, r in ((claims, run), (lender, policy))
+            )
+            assert [a for a in argv if a not in lent] == (
+                [] if run == policy else [f"--output_dir=/o/train/press_pump/{run}"]
+            )
+            assert option(argv, "seed") == str(seed) and len(argv) == len(lent)
+        assert commands.eval_argv(claims, LAYOUT, "press_pump", policy, NOMINAL, "cpu") == commands.eval_argv(
+            load_plan("robustness_evaluation"), LAYOUT, "press_pump", policy, NOMINAL, "cpu")  # fmt: skip
+    # The tokenizer: a recording's task string is its instruction (forcesim-record), and the words are sorted.
+    for plan in (claims, *lenders.values()):
+        words = [TASKS[task].instruction for task in plan.vocabulary_tasks]
+        build_tokenizer(words + commands.PROMPT_TEXT.get(plan.policy_type, []), tmp_path / plan.name)
+    made = {
+        name: (tmp_path / name / "tokenizer.json").read_bytes() for name in ("claims", "robustness", "recipe_replan")
+    }
+    assert made["claims"] == made["robustness"] == made["recipe_replan"]
+
+
 @pytest.mark.parametrize("name", ["claims", "robustness"])
 def test_the_plans_still_to_run_take_the_recipe_chosen_on_validation_seeds(name):
     plan, chosen = load_plan(name), load_plan("recipe_replan")
