@@ -1,7 +1,7 @@
 """`benchmarks/dagger_labels.py` replays labelled episodes, labels them again and refuses a replay that strays."""
 
+import importlib.util
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -11,6 +11,9 @@ from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.expert_labels import ShadowExpert
 
 SCRIPT = Path(__file__).parents[2] / "benchmarks" / "dagger_labels.py"
+SPEC = importlib.util.spec_from_file_location("dagger_labels", SCRIPT)
+dagger_labels = importlib.util.module_from_spec(SPEC)
+SPEC.loader.exec_module(dagger_labels)  # in this process: the replays are quick, a new interpreter is not
 
 
 @pytest.fixture(scope="module")
@@ -33,27 +36,27 @@ def labels(tmp_path_factory) -> Path:
     return folder
 
 
-def run(folder: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(SCRIPT), str(folder)], capture_output=True, text=True, timeout=600,
-                          check=False)  # fmt: skip
+def run(folder: Path, monkeypatch, capsys) -> dict:
+    monkeypatch.setattr(sys, "argv", ["dagger_labels.py", str(folder)])
+    dagger_labels.main()
+    return json.loads(capsys.readouterr().out)
 
 
-def test_labels_of_the_current_expert_are_found_again_on_the_replay(labels):
-    done = run(labels)
-    assert done.returncode == 0, done.stderr[-2000:]
-    report = json.loads(done.stdout)
+def test_labels_of_the_current_expert_are_found_again_on_the_replay(labels, monkeypatch, capsys):
+    report = run(labels, monkeypatch, capsys)
     assert report["episodes"] == 2 and report["task"] == "press_pump" and report["replay_max_state_deviation"] < 1e-4
     assert report["current_expert"] == report["stored"] and report["stored"]["contact_steps"] > 10
 
 
-def test_a_replay_that_strays_from_the_stored_states_is_refused(labels, tmp_path):
+def test_a_replay_that_strays_from_the_stored_states_is_refused(labels, tmp_path, monkeypatch, capsys):
     episode = dict(np.load(labels / "seed_4.npz"))
     episode["policy_action"] = episode["policy_action"] + np.array([0.005, 0, 0, 0, 0, 0], np.float32)
     np.savez(tmp_path / "seed_4.npz", **episode)
-    done = run(tmp_path)
-    assert done.returncode != 0 and "seed_4.npz: the replay left the stored states" in done.stderr
+    with pytest.raises(SystemExit, match="seed_4.npz: the replay left the stored states"):
+        run(tmp_path, monkeypatch, capsys)
 
 
-def test_a_folder_without_labels_is_refused(tmp_path):
-    done = run(tmp_path)
-    assert done.returncode == 2 and "no seed_<seed>.npz" in done.stderr
+def test_a_folder_without_labels_is_refused(tmp_path, monkeypatch, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        run(tmp_path, monkeypatch, capsys)
+    assert exit_.value.code == 2 and "no seed_<seed>.npz" in capsys.readouterr().err
