@@ -27,12 +27,12 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
         assert cell.read_bytes() == (RESULTS / "paper" / "cells" / cell.name).read_bytes(), cell.name
 
 
-def test_the_dagger_plans_base_cells_are_recipe_replans_cells():
-    """recipe_dagger's base runs are recipe_replan's runs (tests/bench/test_dagger.py), so their cells are taken
-    from its results rather than trained and evaluated again."""
-    base = [f"press_pump__{run}__nominal.json" for run in ("none", "fvlmoe")]
-    for name in base:
-        committed = RESULTS / "recipe_dagger" / "cells" / name
+@pytest.mark.parametrize(("plan", "runs"), [("recipe_dagger", ["none", "fvlmoe"]), ("recipe_flow", ["fvlmoe"])])
+def test_the_recipe_studies_cells_of_recipe_replans_runs_are_its_cells(plan, runs):
+    """These plans' base runs are recipe_replan's (tests/bench/test_dagger.py, test_recipe_flow.py), so their
+    nominal cells are taken from its results rather than trained and evaluated again."""
+    for name in (f"press_pump__{run}__nominal.json" for run in runs):
+        committed = RESULTS / plan / "cells" / name
         assert committed.read_bytes() == (RESULTS / "recipe_replan" / "cells" / name).read_bytes(), name
 
 
@@ -49,6 +49,7 @@ def test_the_dagger_plans_base_cells_are_recipe_replans_cells():
         "recipe_replan",
         "recipe_camera",
         "recipe_dagger",
+        "recipe_flow",
         "robustness",
         "robustness_evaluation",
     ],
