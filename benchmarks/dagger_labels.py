@@ -23,9 +23,10 @@ from force_adapter_bench.machine import describe
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.expert_labels import LABEL_NAME, ShadowExpert
 from lerobot_env_forcesim.experts import PressPumpExpert
+from lerobot_env_forcesim.tasks.press_pump import STROKE_DONE
 
 REPLAY_TOLERANCE = 1e-3  # m or rad, on the state: beyond it the replay is another episode
-CONTACT_N = 1.0
+CONTACT_N = PressPumpExpert.CONTACT_N  # the force the expert takes for touching
 
 
 def relabel(env: ForceSimEnv, episode: dict) -> tuple[np.ndarray, np.ndarray, float]:
@@ -39,7 +40,7 @@ def relabel(env: ForceSimEnv, episode: dict) -> tuple[np.ndarray, np.ndarray, fl
         deviation = max(deviation, float(np.abs(observation["agent_pos"] - state).max()))
         labels.append(shadow.label(env, observation))
         stroke = env.task.pressed if env.task.name == "press_pump" else 0.0
-        unfinished.append(stroke < PressPumpExpert.STROKE_DONE)
+        unfinished.append(stroke < STROKE_DONE)
         observation, *_ = env.step(action)
     return np.stack(labels), np.array(unfinished), deviation
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .env import ACTION_LIMIT, WORKSPACE, ForceSimEnv
+from .tasks.press_pump import STROKE_DONE
 
 PRESS_STIFFNESS = 1500.0  # N/m, the controller's vertical stiffness: force ~ stiffness x setpoint depth
 
@@ -91,11 +92,10 @@ class PressPumpExpert(Expert):
     Without force: press to the seen head height minus the stroke and a 5 mm margin, then lift off.
     """
 
-    STROKE, CONTACT_N = 0.015, 1.0
+    STROKE, CONTACT_N, HOVER = 0.015, 1.0, 0.012  # m, N, m above the seen head
     # m: the pusher's axis this near the head's presses it through (the 15 mm pusher overlaps the 22 mm head;
     # tested from 30 mm off); the setpoint this far below hovering
     ON_HEAD, BELOW_HOVER = 0.03, 0.003
-    STROKE_DONE = 0.95  # the task's success threshold on the stroke
 
     def follow(self, tcp: np.ndarray, force: np.ndarray) -> None:
         """Press whenever the tool is over the head with the stroke unfinished and touches it or is commanded
@@ -103,10 +103,10 @@ class PressPumpExpert(Expert):
         is the task's (privileged: a labeller may read it, a policy may not). On the expert's own episode
         no jump fires: it presses from the hover point and releases on the hard stop, after the stroke is
         done (tested)."""
-        hover_z = self.target[2] + 0.012
+        hover_z = self.target[2] + self.HOVER
         over = np.linalg.norm(tcp[:2] - self.target[:2]) < self.ON_HEAD
         on_head = over and (force[2] > self.CONTACT_N or self.setpoint[2] < hover_z - self.BELOW_HOVER)
-        stroke_done = self.env.task.pressed >= self.STROKE_DONE
+        stroke_done = self.env.task.pressed >= STROKE_DONE
         if self.phase == "approach" and stroke_done:
             self.go("release")
         elif self.phase != "press" and on_head and not stroke_done:
@@ -114,7 +114,7 @@ class PressPumpExpert(Expert):
             self.last_z = tcp[2]
 
     def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
-        above = self.target + np.array([0, 0, 0.012])
+        above = self.target + np.array([0, 0, self.HOVER])
         if self.phase == "approach":
             if np.linalg.norm(tcp - above) < 0.002:
                 self.go("press")

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from lerobot_env_forcesim.env import ForceSimEnv
-from lerobot_env_forcesim.expert_labels import ShadowExpert
+from noisy_expert import drive
 
 SCRIPT = Path(__file__).parents[2] / "benchmarks" / "dagger_labels.py"
 SPEC = importlib.util.spec_from_file_location("dagger_labels", SCRIPT)
@@ -23,14 +23,7 @@ def labels(tmp_path_factory) -> Path:
     env = ForceSimEnv("press_pump", image_size=32, expert_labels=folder)
     try:
         for seed in (4, 5):
-            rng, driver = np.random.default_rng(seed), ShadowExpert("press_pump")
-            observation, _ = env.reset(seed=seed)
-            driver.reset(env, observation)
-            for _ in range(env.task.max_steps):
-                noise = rng.normal(0, 0.001, 6) * [1, 1, 1, 0, 0, 0]
-                observation, _, terminated, _, _ = env.step((driver.label(env, observation) + noise).astype(np.float32))
-                if terminated:
-                    break
+            drive(env, seed)
     finally:
         env.close()
     return folder

@@ -6,6 +6,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot_env_forcesim.env import ACTION_LIMIT, ForceSimEnv
 from lerobot_env_forcesim.expert_labels import ShadowExpert, labelled_dataset, main
 from lerobot_env_forcesim.experts import make_expert, run_episode
+from noisy_expert import drive
 
 CAMERA_KEYS = ["observation.images.front", "observation.images.wrist"]
 
@@ -83,20 +84,6 @@ def test_the_expert_presses_the_head_through_from_the_on_head_distance_off_its_a
         if terminated:
             break
     assert info["is_success"]
-
-
-def drive(env, seed, steps=None):
-    """An episode of a noisy closed-loop expert (the "policy"); the actions it took."""
-    rng, expert, taken = np.random.default_rng(seed), ShadowExpert(env.task.name), []
-    observation, _ = env.reset(seed=seed)
-    expert.reset(env, observation)
-    for _ in range(steps or env.task.max_steps):
-        action = expert.label(env, observation) + rng.normal(0, 0.0005, 6).astype(np.float32) * [1, 1, 1, 0, 0, 0]
-        taken.append(np.clip(action, -ACTION_LIMIT, ACTION_LIMIT).astype(np.float32))
-        observation, _, terminated, _, _ = env.step(action)
-        if terminated:
-            break
-    return np.stack(taken)
 
 
 @pytest.fixture(scope="module")

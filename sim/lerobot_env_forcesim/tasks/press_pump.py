@@ -20,6 +20,7 @@ from .base import StepView, Task
 STROKE = 0.015
 BASE_HEIGHT = 0.05  # m, head top above the table at height offset 0
 HEAD_HALF = 0.005
+STROKE_DONE = 0.95  # the stroke fraction that counts as pressed all the way (success needs it)
 
 
 class PressPump(Task):
@@ -85,7 +86,7 @@ class PressPump(Task):
         self.metrics.extra["max_stroke_fraction"] = self.pressed
         head_top = self.base[2] + BASE_HEIGHT - compression * STROKE
         off = view.tcp_pos[2] > head_top + 0.005 and view.wrench[2] < 0.5
-        if self.pressed >= 0.95 and compression < 0.1 and off:
+        if self.pressed >= STROKE_DONE and compression < 0.1 and off:
             self.released = True
 
     def succeeded(self) -> bool:
