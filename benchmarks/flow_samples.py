@@ -2,14 +2,16 @@
 
     python benchmarks/flow_samples.py                       # the paper plan's pi0_force, its batch of 16
     python benchmarks/flow_samples.py --samples 1 2 4 8 --repeats 10
+    python benchmarks/flow_samples.py --plan demo --samples 1 --fusion none   # LeRobot's own (joint) pass
 
 The prefix (the VLM over both cameras and the prompt) runs once a step and the action expert once a
 sample, so a sample beyond the first costs only the expert's share of a step. The policy is the
 benchmark plan's (``--plan``, default ``paper``: its ``[train.policy]`` sizes, image size and batch
-size) with random weights and FVLMoE, on the simulator's inputs (two cameras, a 7-value state, a
+size) with random weights and FVLMoE (``--fusion``), on the simulator's inputs (two cameras, a 7-value state, a
 6-axis force, 6-value actions). For each count it prints the median seconds of a training step
 (forward, backward and an AdamW step, after one warm-up step) and the time per flow sample, as one
-JSON document naming the machine, the threads and the sizes.
+JSON document naming the machine, the threads and the sizes. With ``--fusion none`` and one sample the
+policy keeps LeRobot's joint pass (prefix and suffix in one pass), the base the split pass is measured against.
 """
 
 from __future__ import annotations
@@ -29,9 +31,10 @@ from lerobot_policy_pi0_force import PI0ForceConfig
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 
 from force_adapter import ForceAdapterConfig
+from force_adapter_lerobot.force_aware_model import ForceAwareModel
 
 
-def make_policy(plan, samples: int) -> PI0ForcePolicy:
+def make_policy(plan, samples: int, fusion: str = "fvlmoe") -> PI0ForcePolicy:
     image = plan.image_size
     features = {
         f"observation.images.{camera}": PolicyFeature(FeatureType.VISUAL, (3, image, image)) for camera in CAMERAS
@@ -41,7 +44,7 @@ def make_policy(plan, samples: int) -> PI0ForcePolicy:
     config = PI0ForceConfig(
         **plan.train.policy, device="cpu", input_features=features,
         output_features={"action": PolicyFeature(FeatureType.ACTION, (len(ACTION_NAMES),))},
-        force_adapter=ForceAdapterConfig(flow_samples=samples),
+        force_adapter=ForceAdapterConfig(fusion=fusion, flow_samples=samples),
     )  # fmt: skip
     torch.manual_seed(0)
     return PI0ForcePolicy(config).train()
@@ -73,25 +76,33 @@ def step_seconds(policy: PI0ForcePolicy, batch: dict, repeats: int) -> list[floa
     return times[1:]
 
 
+def is_split(policy: PI0ForcePolicy) -> bool:
+    """Whether the policy's model runs the split pass (the force-aware model) rather than LeRobot's joint one."""
+    return isinstance(policy.model, ForceAwareModel)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--plan", default="paper", help="the benchmark plan whose policy and batch size are measured")
     parser.add_argument("--samples", type=int, nargs="+", default=[1, 2, 4, 8], help="flow_samples values")
     parser.add_argument("--repeats", type=int, default=10, help="timed steps per value, after a warm-up")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--fusion", default="fvlmoe", help="the force adapter's fusion (none: no adapter)")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     plan = load_plan(args.plan)
     rows = []
     for samples in args.samples:
-        policy = make_policy(plan, samples)
+        policy = make_policy(plan, samples, args.fusion)
         seconds = statistics.median(step_seconds(policy, make_batch(policy, plan.train.batch_size), args.repeats))
-        rows.append({"flow_samples": samples, "step_s": round(seconds, 4), "per_sample_s": round(seconds / samples, 4)})
+        rows.append({"flow_samples": samples, "split_pass": is_split(policy), "step_s": round(seconds, 4),
+                     "per_sample_s": round(seconds / samples, 4)})  # fmt: skip
     one = rows[0]["step_s"] if rows[0]["flow_samples"] == 1 else None
     for row in rows:
         row["step_vs_one_sample"] = round(row["step_s"] / one, 3) if one else None
     print(json.dumps({
-        "benchmark": "flow_samples", "plan": plan.name, "batch_size": plan.train.batch_size,
+        "benchmark": "flow_samples", "plan": plan.name, "fusion": args.fusion,
+        "batch_size": plan.train.batch_size,
         "image_size": plan.image_size, "policy": plan.train.policy,
         "parameters": sum(p.numel() for p in policy.parameters()), "threads": args.threads,
         "repeats": args.repeats, "machine": cpu_model(), "software": stack_versions(), "rows": rows,

@@ -278,7 +278,8 @@ def running_commands_naming(folder: Path) -> list[str]:
 def test_a_terminated_run_stops_its_stages_subprocesses(tmp_path):
     """A run killed by a timeout (SIGTERM) left its subprocess running, in a session of its own: a rerun's
     resumed training then trained beside the old one in the same folder (issue 27 item 2)."""
-    (tmp_path / "tiny.toml").write_text(TINY)
+    # A recording far longer than the test waits: it cannot finish before the signal, however fast the machine.
+    (tmp_path / "tiny.toml").write_text(TINY.replace("[record]\nepisodes = 2\n", "[record]\nepisodes = 2000\n"))
     log = tmp_path / "out" / "logs" / "record__press_pump.log"
     run = subprocess.Popen([str(BIN / "force-adapter-bench"), "run", "tiny.toml", "--output", "out"], cwd=tmp_path,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip

@@ -1,18 +1,17 @@
 """``--env.type=forcesim``: LeRobot makes the env, maps its keys, and ``lerobot-eval`` runs a policy on it.
 
-The end-to-end test records the press_pump expert, trains a tiny ``pi0_force`` on it for two
-steps with ``lerobot-train``, and evaluates that checkpoint with ``lerobot-eval`` on the simulator.
+The end-to-end test records the press_pump expert, trains a tiny ``pi05_force`` on it for two
+steps with ``lerobot-train``, and evaluates that checkpoint with ``lerobot-eval`` on the simulator
+(``pi0_force``'s path, and a DAgger round's labelling and merge, are the benchmark's tiny plan's:
+tests/bench/test_end_to_end.py).
 """
 
 import json
-from collections.abc import Callable
 from pathlib import Path
 
 import draccus
-import numpy as np
 import pytest
 from cli import BIN, run
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.envs.factory import make_env
 from lerobot.envs.utils import env_to_policy_features, prepare_canonical_observation
 from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
@@ -57,27 +56,20 @@ def recorded(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def trained(recorded, tmp_path_factory) -> Callable[[str], Path]:
-    """kind -> the checkpoint of a tiny ``<kind>_force`` trained 2 steps on the recording, once a kind (read only)."""
-    checkpoints: dict[str, Path] = {}
-
-    def train(kind: str) -> Path:
-        if kind not in checkpoints:
-            install_tokenizer()
-            folder = tmp_path_factory.mktemp(kind)
-            run([str(BIN / "lerobot-train"), f"--policy.type={kind}_force", *cli_size_args(kind),
-                 "--policy.push_to_hub=false", "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={recorded}",
-                 "--batch_size=2", "--steps=2", "--save_freq=2", "--num_workers=0", "--trackio.enable=false",
-                 f"--output_dir={folder / 'train'}"], folder)  # fmt: skip
-            checkpoints[kind] = folder / "train" / "checkpoints" / "000002" / "pretrained_model"
-        return checkpoints[kind]
-
-    return train
+def trained_pi05(recorded, tmp_path_factory) -> Path:
+    """The checkpoint of a tiny ``pi05_force`` trained 2 steps on the recording (read only). pi0's
+    train-and-evaluate path on the simulator is the benchmark's (tests/bench/test_end_to_end.py)."""
+    install_tokenizer()
+    folder = tmp_path_factory.mktemp("pi05")
+    run([str(BIN / "lerobot-train"), "--policy.type=pi05_force", *cli_size_args("pi05"),
+         "--policy.push_to_hub=false", "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={recorded}",
+         "--batch_size=2", "--steps=2", "--save_freq=2", "--num_workers=0", "--trackio.enable=false",
+         f"--output_dir={folder / 'train'}"], folder)  # fmt: skip
+    return folder / "train" / "checkpoints" / "000002" / "pretrained_model"
 
 
-@pytest.mark.parametrize("kind", ["pi0", "pi05"])
-def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, trained, kind):
-    run([str(BIN / "lerobot-eval"), f"--policy.path={trained(kind)}", "--env.type=forcesim", "--env.task=press_pump",
+def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, trained_pi05):
+    run([str(BIN / "lerobot-eval"), f"--policy.path={trained_pi05}", "--env.type=forcesim", "--env.task=press_pump",
          "--env.image_size=64", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
          f"--output_dir={tmp_path / 'eval'}"], tmp_path)  # fmt: skip
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
@@ -105,29 +97,3 @@ def test_a_policy_with_a_force_history_and_a_future_force_head_trains_and_runs_i
          f"--output_dir={tmp_path / 'eval'}"], tmp_path)  # fmt: skip
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
-
-
-def test_a_dagger_round_through_the_clis_labels_a_policys_episodes_and_merges_them_with_the_recording(
-    tmp_path, recorded, trained
-):
-    """lerobot-eval with --env.expert_labels, forcesim-labelled-dataset, then lerobot-edit-dataset's merge with the
-    recording: one LeRobotDataset of the recording's features, the labels its actions."""
-    (tmp_path / "labels").mkdir()
-    run([str(BIN / "lerobot-eval"), f"--policy.path={trained('pi0')}",
-         "--env.type=forcesim", "--env.task=press_pump", "--env.image_size=64", f"--env.expert_labels={tmp_path / 'labels'}",
-         "--eval.n_episodes=2", "--eval.batch_size=2", "--seed=500", "--policy.device=cpu",
-         f"--output_dir={tmp_path / 'eval'}"], tmp_path)  # fmt: skip
-    assert sorted(p.name for p in (tmp_path / "labels").iterdir()) == ["seed_500.npz", "seed_501.npz"]
-    run([str(BIN / "forcesim-labelled-dataset"), "--labels", str(tmp_path / "labels"), "--root", str(tmp_path / "labelled")],
-        tmp_path)  # fmt: skip
-    run([str(BIN / "lerobot-edit-dataset"), "--new_repo_id=local/aggregated", f"--new_root={tmp_path / 'aggregated'}",
-         "--operation.type=merge", "--operation.repo_ids=['local/forcesim_press_pump', 'local/forcesim_press_pump_labelled']",
-         f"--operation.roots=['{recorded}', '{tmp_path / 'labelled'}']"], tmp_path)  # fmt: skip
-    merged = LeRobotDataset("local/aggregated", root=tmp_path / "aggregated")
-    demonstrations = LeRobotDataset("local/forcesim_press_pump", root=recorded)
-    labels = [np.load(tmp_path / "labels" / f"seed_{seed}.npz")["action"] for seed in (500, 501)]
-    assert merged.meta.total_episodes == 4 and len(merged) == len(demonstrations) + sum(map(len, labels))
-    # the merge keeps the recording's episodes first, then the labelled ones
-    first_labelled = merged[len(demonstrations)]
-    np.testing.assert_array_equal(first_labelled["action"].numpy(), labels[0][0])
-    assert first_labelled["observation.images.front"].shape == (3, 64, 64)

@@ -57,11 +57,6 @@ def test_lerobot_train_discovers_the_plugin_trains_logs_and_saves(trained):
     assert weights["model.force_adapter.out_proj.weight"].abs().sum() > 0  # the adapter trained from zero
 
 
-def test_resume_continues_to_the_same_weights_as_the_uninterrupted_run(trained, assets):
-    log = assert_resumes_exactly(trained[0], assets["root"])
-    assert "step:3" in log and "step:1 " not in log
-
-
 def test_force_augmentation_acts_on_lerobot_trains_batches(trained, assets):
     """The nested flag reaches the preprocessor, and its faults change what the very same run trains."""
     output = assets["root"] / "augmented"
@@ -85,7 +80,7 @@ def test_a_run_resumed_across_an_epoch_continues_to_the_same_weights(assets):
     if not dataset.exists():
         make_force_dataset(dataset, episodes=1, seed=5)
     output = assets["root"] / "epochs"
-    run(train_args(assets, output, "--steps=8", "--save_freq=4", "--policy.force_adapter.fusion=none",
+    run(train_args(assets, output, "--steps=8", "--save_freq=4", "--policy.force_adapter.load_balance_coef=0.01",
                    dataset=dataset), assets["root"])  # fmt: skip
     log = assert_resumes_exactly(output, assets["root"], resume_from=4, end=8)
     assert "step:7" in log and "epch:1" in log and "step:3 " not in log
