@@ -27,13 +27,21 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
         assert cell.read_bytes() == (RESULTS / "paper" / "cells" / cell.name).read_bytes(), cell.name
 
 
-@pytest.mark.parametrize(("plan", "runs"), [("recipe_dagger", ["none", "fvlmoe"]), ("recipe_flow", ["fvlmoe"])])
-def test_the_recipe_studies_cells_of_recipe_replans_runs_are_its_cells(plan, runs):
-    """These plans' base runs are recipe_replan's (tests/bench/test_dagger.py, test_recipe_flow.py), so their
-    nominal cells are taken from its results rather than trained and evaluated again."""
+@pytest.mark.parametrize(
+    ("plan", "source", "runs"),
+    [
+        ("recipe_dagger", "recipe_replan", ["none", "fvlmoe"]),
+        ("recipe_flow", "recipe_replan", ["fvlmoe"]),
+        ("recipe_combined", "robustness", ["fvlmoe", "fvlmoe_augmented"]),
+    ],
+)
+def test_the_recipe_studies_cells_of_borrowed_runs_are_their_sources_cells(plan, source, runs):
+    """These plans' base runs are another plan's (tests/bench/test_dagger.py, test_recipe_flow.py,
+    test_recipe_combined.py), so their nominal cells are taken from its results rather than trained and
+    evaluated again."""
     for name in (f"press_pump__{run}__nominal.json" for run in runs):
         committed = RESULTS / plan / "cells" / name
-        assert committed.read_bytes() == (RESULTS / "recipe_replan" / "cells" / name).read_bytes(), name
+        assert committed.read_bytes() == (RESULTS / source / "cells" / name).read_bytes(), name
 
 
 @pytest.mark.parametrize(
@@ -50,6 +58,7 @@ def test_the_recipe_studies_cells_of_recipe_replans_runs_are_its_cells(plan, run
         "recipe_camera",
         "recipe_dagger",
         "recipe_flow",
+        "recipe_combined",
         "robustness",
         "robustness_evaluation",
     ],
