@@ -77,6 +77,15 @@ def bench(*args, cwd):
     return done.stdout
 
 
+def stages(plan: Path, output: Path, capsys) -> str:
+    """``force-adapter-bench stages``'s listing, in this process (a read-only query: no second start-up)."""
+    from force_adapter_bench.cli import main
+
+    capsys.readouterr()
+    assert main(["stages", str(plan), "--output", str(output)]) == 0
+    return capsys.readouterr().out
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory) -> tuple[Path, str]:
     """The tiny plan, run once: its folder and the run's output."""
@@ -228,7 +237,7 @@ def test_a_results_folder_of_another_plan_is_refused(tmp_path, capsys):
         assert "holds the results of a different plan, 'tiny'" in capsys.readouterr().err
 
 
-def test_a_cut_off_training_resumes_where_its_folder_is_now(tiny_run):
+def test_a_cut_off_training_resumes_where_its_folder_is_now(tiny_run, capsys):
     """A training cut off after its first checkpoint continues from it, finished cells are kept; and so in a
     copied run, whose checkpoints name the original's paths (resuming wrote there and then failed)."""
     tmp_path, _ = tiny_run
@@ -244,7 +253,7 @@ def test_a_cut_off_training_resumes_where_its_folder_is_now(tiny_run):
         (cells / "press_pump__fvlmoe__force_zero.json").unlink()  # which needs the training
         (cells / "press_pump__none__nominal.json").unlink()  # a copied finished training's
         kept = (cells / "press_pump__fvlmoe__nominal.json").stat().st_mtime_ns
-        listing = bench("stages", "tiny.toml", "--output", "moved", cwd=tmp_path)
+        listing = stages(tmp_path / "tiny.toml", moved, capsys)
         assert sorted(line.split()[0] for line in listing.splitlines() if line.endswith("to run")) == [
             "eval/press_pump/fvlmoe/force_zero", "eval/press_pump/none/nominal", "train/press_pump/fvlmoe"]  # fmt: skip
         bench("run", "tiny.toml", "--output", "moved", cwd=tmp_path)
@@ -252,7 +261,7 @@ def test_a_cut_off_training_resumes_where_its_folder_is_now(tiny_run):
         assert "--resume=true" in (moved / "logs" / "train__press_pump__fvlmoe.log").read_text()
         assert (train / "000004").is_dir() and (cells / "press_pump__fvlmoe__force_zero.json").is_file()
         assert (cells / "press_pump__fvlmoe__nominal.json").stat().st_mtime_ns == kept
-        assert "to run" not in bench("stages", "tiny.toml", "--output", "moved", cwd=tmp_path)
+        assert "to run" not in stages(tmp_path / "tiny.toml", moved, capsys)
         config = json.loads((train / "000004" / "pretrained_model" / "train_config.json").read_text())
         assert config["output_dir"] == str(moved / "train" / "press_pump" / "fvlmoe")
         assert config["dataset"]["root"] == str(moved / "data" / "press_pump")

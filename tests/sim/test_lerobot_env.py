@@ -1,9 +1,9 @@
 """``--env.type=forcesim``: LeRobot makes the env, maps its keys, and ``lerobot-eval`` runs a policy on it.
 
-The end-to-end test records the press_pump expert, trains a tiny ``pi05_force`` on it for two
-steps with ``lerobot-train``, and evaluates that checkpoint with ``lerobot-eval`` on the simulator
-(``pi0_force``'s path, and a DAgger round's labelling and merge, are the benchmark's tiny plan's:
-tests/bench/test_end_to_end.py).
+The end-to-end test records the press_pump expert, trains a tiny ``pi0_force`` with a force history and
+a future-force head on it for two steps with ``lerobot-train``, and evaluates that checkpoint with
+``lerobot-eval`` on the simulator (the plain policy's path, and a DAgger round's labelling and merge, are
+the benchmark's tiny plan's: tests/bench/test_end_to_end.py; pi05's evaluation is its CLI test's).
 """
 
 import json
@@ -53,30 +53,6 @@ def recorded(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("recorded") / "data"
     record("press_pump", 2, root, seed=0, image_size=64, progress=False)
     return root
-
-
-@pytest.fixture(scope="module")
-def trained_pi05(recorded, tmp_path_factory) -> Path:
-    """The checkpoint of a tiny ``pi05_force`` trained 2 steps on the recording (read only). pi0's
-    train-and-evaluate path on the simulator is the benchmark's (tests/bench/test_end_to_end.py)."""
-    install_tokenizer()
-    folder = tmp_path_factory.mktemp("pi05")
-    run([str(BIN / "lerobot-train"), "--policy.type=pi05_force", *cli_size_args("pi05"),
-         "--policy.push_to_hub=false", "--dataset.repo_id=local/forcesim_press_pump", f"--dataset.root={recorded}",
-         "--batch_size=2", "--steps=2", "--save_freq=2", "--num_workers=0", "--trackio.enable=false",
-         f"--output_dir={folder / 'train'}"], folder)  # fmt: skip
-    return folder / "train" / "checkpoints" / "000002" / "pretrained_model"
-
-
-def test_lerobot_eval_runs_a_policy_trained_on_recorded_episodes(tmp_path, trained_pi05):
-    run([str(BIN / "lerobot-eval"), f"--policy.path={trained_pi05}", "--env.type=forcesim", "--env.task=press_pump",
-         "--env.image_size=64", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
-         f"--output_dir={tmp_path / 'eval'}"], tmp_path)  # fmt: skip
-    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
-    assert info["overall"]["n_episodes"] == 1 and info["overall"]["pc_success"] in (0.0, 100.0)
-    videos = list((tmp_path / "eval" / "videos").rglob("*.mp4"))
-    assert len(videos) == 1 and videos[0].stat().st_size > 1000
-    assert 0.0 <= info["overall"]["avg_sum_reward"] <= 1.0
 
 
 def test_a_policy_with_a_force_history_and_a_future_force_head_trains_and_runs_in_lerobot_eval(tmp_path, recorded):

@@ -110,15 +110,6 @@ def test_from_pretrained_rebuilds_config_adapter_and_processors(trained, assets)
     assert actions.shape == (1, 4) and torch.isfinite(actions).all()
 
 
-def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
-    checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
-    output = assets["root"] / "eval"
-    info, _ = eval_on_force_test_env(checkpoint, output, assets["root"], episodes=2)
-    assert info["overall"]["n_episodes"] == 2
-    assert 0.0 <= info["overall"]["pc_success"] <= 100.0
-    assert len(list((output / "videos").rglob("*.mp4"))) == 2
-
-
 def test_lerobot_eval_loads_a_wrapped_pi0_checkpoint_force_aware(assets):
     """A user's own loop: a pi0 checkpoint, `wrap_policy`, `save_pretrained` beside the processors used."""
     from lerobot_policy_pi0_force.sized_pi0 import SizedPI0Policy

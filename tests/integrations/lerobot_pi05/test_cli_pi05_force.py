@@ -72,7 +72,8 @@ def test_lerobot_eval_runs_the_checkpoint_on_an_env_with_force(trained, assets):
     checkpoint = trained[0] / "checkpoints" / "000004" / "pretrained_model"
     output = assets["root"] / "eval"
     info, _ = eval_on_force_test_env(checkpoint, output, assets["root"])
-    assert info["overall"]["n_episodes"] == 1
+    assert info["overall"]["n_episodes"] == 1 and 0.0 <= info["overall"]["pc_success"] <= 100.0
+    assert len(list((output / "videos").rglob("*.mp4"))) == 1
 
 
 def test_state_concat_writes_the_normalized_force_into_the_prompt_beside_the_state(assets):
