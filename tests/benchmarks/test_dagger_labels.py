@@ -1,6 +1,5 @@
 """`benchmarks/dagger_labels.py` replays labelled episodes, labels them again and refuses a replay that strays."""
 
-import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -9,11 +8,10 @@ import numpy as np
 import pytest
 from lerobot_env_forcesim.env import ForceSimEnv
 from noisy_expert import drive
+from script_loader import load_script
 
 SCRIPT = Path(__file__).parents[2] / "benchmarks" / "dagger_labels.py"
-SPEC = importlib.util.spec_from_file_location("dagger_labels", SCRIPT)
-dagger_labels = importlib.util.module_from_spec(SPEC)
-SPEC.loader.exec_module(dagger_labels)  # in this process: the replays are quick, a new interpreter is not
+dagger_labels = load_script(SCRIPT)  # in this process: the replays are quick, a new interpreter is not
 
 
 @pytest.fixture(scope="module")

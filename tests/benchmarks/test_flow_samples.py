@@ -1,12 +1,12 @@
 """`benchmarks/flow_samples.py` starts and prints its figures for the paper plan's policy."""
 
-import importlib.util
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from script_loader import load_script
 
 SCRIPT = Path(__file__).parents[2] / "benchmarks" / "flow_samples.py"
 
@@ -26,10 +26,7 @@ def test_the_flow_samples_benchmark_prints_a_row_per_count():
 
 def test_with_fusion_none_and_one_sample_the_benchmark_times_lerobots_joint_pass(capsys):
     """The base the split pass is compared with: no adapter and one draw keep LeRobot's own pass."""
-    spec = importlib.util.spec_from_file_location("flow_samples", SCRIPT)
-    flow_samples = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(flow_samples)
-    flow_samples.main(["--plan", "demo", "--samples", "1", "2", "--fusion", "none", "--repeats", "1"])
+    load_script(SCRIPT).main(["--plan", "demo", "--samples", "1", "2", "--fusion", "none", "--repeats", "1"])
     report = json.loads(capsys.readouterr().out)
     assert report["fusion"] == "none" and report["plan"] == "demo"
     assert [(row["flow_samples"], row["split_pass"]) for row in report["rows"]] == [(1, False), (2, True)]
