@@ -1,0 +1,54 @@
+"""The recipe's evaluation: its press_pump FVLMoE is recipe_combined's run, and its `none` is trained the same way."""
+
+from pathlib import Path
+
+from force_adapter_bench import commands
+from force_adapter_bench.commands import Layout
+from force_adapter_bench.plan import load_plan
+
+LAYOUT = Layout(Path("/o"), Path("/r"))
+EVALUATION, COMBINED = load_plan("recipe_evaluation"), load_plan("recipe_combined")
+RECIPE = "fvlmoe_flow4_augmented"
+
+
+def test_press_pumps_fvlmoe_is_recipe_combineds_run_so_it_is_not_trained_again(tmp_path):
+    from lerobot_env_forcesim.tasks import TASKS
+
+    from force_adapter_lerobot.tools.tokenizer import build_tokenizer
+
+    assert commands.record_argv(EVALUATION, LAYOUT, "press_pump") == commands.record_argv(COMBINED, LAYOUT, "press_pump")
+    assert commands.decode_argv(EVALUATION, LAYOUT, "press_pump") == commands.decode_argv(COMBINED, LAYOUT, "press_pump")
+    assert commands.train_argv(EVALUATION, LAYOUT, "press_pump", RECIPE, "cpu") == commands.train_argv(
+        COMBINED, LAYOUT, "press_pump", RECIPE, "cpu")  # fmt: skip
+    # The tokenizer: the same three instructions, recorded here and named as vocabulary there (words sorted).
+    assert set(EVALUATION.vocabulary_tasks) == set(COMBINED.vocabulary_tasks)
+    for plan in (EVALUATION, COMBINED):
+        words = [TASKS[task].instruction for task in plan.vocabulary_tasks]
+        build_tokenizer(words + commands.PROMPT_TEXT.get(plan.policy_type, []), tmp_path / plan.name)
+    made = [(tmp_path / plan.name / "tokenizer.json").read_bytes() for plan in (EVALUATION, COMBINED)]
+    assert made[0] == made[1]
+
+
+def test_none_trains_with_the_same_draws_and_differs_only_in_the_force():
+    recipe = commands.train_argv(EVALUATION, LAYOUT, "wipe_board", RECIPE, "cpu")
+    none = commands.train_argv(EVALUATION, LAYOUT, "wipe_board", "none_flow4", "cpu")
+    assert "--policy.force_adapter.flow_samples=4" in none and "--policy.force_adapter.flow_samples=4" in recipe
+    assert [a for a in none if a not in recipe] == [
+        "--policy.force_adapter.fusion=none", "--output_dir=/o/train/wipe_board/none_flow4"]  # fmt: skip
+    assert [a for a in recipe if a not in none] == [
+        "--policy.force_adapter.fusion=fvlmoe",
+        "--policy.force_adapter.augmentation.force_noise=0.3",
+        "--policy.force_adapter.augmentation.torque_noise=0.015",
+        "--policy.force_adapter.augmentation.force_offset=1.5",
+        "--policy.force_adapter.augmentation.torque_offset=0.075",
+        "--policy.force_adapter.augmentation.scale_error=0.05",
+        f"--output_dir=/o/train/wipe_board/{RECIPE}",
+    ]
+
+
+def test_the_final_numbers_are_on_the_evaluation_seeds_not_the_ones_the_recipe_was_chosen_on():
+    chosen_on = set(COMBINED.eval.seeds)
+    assert EVALUATION.eval.split == "evaluation" and EVALUATION.eval.seeds == load_plan("claims").eval.seeds
+    assert not chosen_on & set(EVALUATION.eval.seeds)
+    assert EVALUATION.tasks == ("press_pump", "wipe_board", "insert_plug")
+    assert EVALUATION.primary == ((RECIPE, "none_flow4"),)
