@@ -150,9 +150,11 @@ def test_the_claims_plan_trains_every_policy_with_three_seeds_beside_capacity_co
 
     plan = load_plan("claims")
     assert plan.train.seeds >= 3 and plan.eval.split == "evaluation" and plan.eval.episodes >= 50
-    assert {"none", "state_concat", "fvlmoe"} < set(plan.fusions) and "press_pump" in plan.tasks
-    assert {baseline for policy, baseline in plan.primary if policy == "fvlmoe"} == set(plan.fusions) - {"fvlmoe"}
-    assert not plan.reads_force("fvlmoe_constant_force") and not plan.reads_force("none_wide")
+    assert [plan.fusion_of(name) for name in plan.fusions] == ["none", "state_concat", "fvlmoe", "fvlmoe", "none"]
+    assert "press_pump" in plan.tasks
+    fvlmoe = "fvlmoe_flow4_augmented"
+    assert {baseline for policy, baseline in plan.primary if policy == fvlmoe} == set(plan.fusions) - {fvlmoe}
+    assert not plan.reads_force("fvlmoe_flow4_constant_force") and not plan.reads_force("none_flow4_wide")
     features = {f"observation.images.{c}": PolicyFeature(FeatureType.VISUAL, (3, 64, 64)) for c in ("front", "wrist")}
     features |= {"observation.state": PolicyFeature(FeatureType.STATE, (7,)),
                  "observation.force": PolicyFeature(FeatureType.STATE, (6,))}  # fmt: skip
@@ -162,15 +164,27 @@ def test_the_claims_plan_trains_every_policy_with_three_seeds_beside_capacity_co
         config = draccus.decode(PreTrainedConfig.get_choice_class(plan.policy_type), fields)
         config.input_features, config.output_features = features, {"action": PolicyFeature(FeatureType.ACTION, (7,))}
         counts[name] = sum(p.numel() for p in get_policy_class(plan.policy_type)(config).parameters())
-    assert counts["fvlmoe_constant_force"] == counts["fvlmoe"] > counts["none"]
-    assert abs(counts["none_wide"] - counts["fvlmoe"]) <= 0.02 * counts["fvlmoe"]
+    assert counts["fvlmoe_flow4_constant_force"] == counts[fvlmoe] > counts["none_flow4"]
+    assert abs(counts["none_flow4_wide"] - counts[fvlmoe]) <= 0.02 * counts[fvlmoe]
     assert counts == {
-        "none": 841_352,
-        "state_concat": 841_352,
-        "fvlmoe": 1_082_952,
-        "fvlmoe_constant_force": 1_082_952,
-        "none_wide": 1_083_272,
+        "none_flow4": 841_352,
+        "state_concat_flow4_augmented": 841_352,
+        fvlmoe: 1_082_952,
+        "fvlmoe_flow4_constant_force": 1_082_952,
+        "none_flow4_wide": 1_083_272,
     }  # the figures the plan's comments give
+
+
+def test_every_claims_policy_takes_the_recipe_and_the_controls_differ_from_fvlmoe_only_in_what_they_control():
+    plan, chosen = load_plan("claims"), load_plan("recipe_combined")
+    recipe = chosen.adapter_options("fvlmoe_flow4_augmented")
+    assert all(plan.adapter_options(name)["flow_samples"] == 4 for name in plan.fusions)
+    for name in ("state_concat_flow4_augmented", "fvlmoe_flow4_augmented", "fvlmoe_flow4_constant_force"):
+        assert plan.adapter_options(name)["augmentation"] == recipe["augmentation"]
+    assert plan.adapter_options("fvlmoe_flow4_augmented") == recipe
+    assert plan.adapter_options("fvlmoe_flow4_constant_force") == {**recipe, "constant_force": True}
+    assert plan.adapter_options("none_flow4_wide") == plan.adapter_options("none_flow4")
+    assert plan.policy_fields("none_flow4_wide") == {**plan.policy_fields("none_flow4"), "expert_mlp_dim": 443}
 
 
 def test_a_learning_curve_evaluates_earlier_checkpoints_of_every_run():
@@ -240,35 +254,27 @@ def test_the_recipe_study_is_the_paper_plans_recipe_on_validation_seeds():
     assert recipe.eval.curve and max(recipe.eval.curve) < recipe.train.steps
 
 
-def test_the_claims_plans_first_press_pump_runs_are_robustness_and_recipe_replan_runs(tmp_path):
-    """So a machine that ran those plans can lend claims their trainings, and robustness_evaluation's
-    nominal cells (seed 1000, evaluation seeds) are claims' own."""
+def test_the_claims_plans_first_seed_runs_are_recipe_evaluations_on_both_tasks(tmp_path):
+    """So a machine that ran recipe_evaluation lends claims those trainings, and their nominal cells."""
     from lerobot_env_forcesim.tasks import TASKS
 
     from force_adapter_lerobot.tools.tokenizer import build_tokenizer
 
-    claims = load_plan("claims")
-    lenders = {1000: load_plan("robustness"), 1001: load_plan("recipe_replan")}
-    for policy in ("none", "fvlmoe"):
-        for seed, lender in lenders.items():
-            run = policy if seed == claims.train.seed else f"{policy}_seed{seed}"
-            argv, lent = (
-                commands.train_argv(p, LAYOUT, "press_pump", r, "cpu") for p, r in ((claims, run), (lender, policy))
-            )
-            assert [a for a in argv if a not in lent] == (
-                [] if run == policy else [f"--output_dir=/o/train/press_pump/{run}"]
-            )
-            assert option(argv, "seed") == str(seed) and len(argv) == len(lent)
-        assert commands.eval_argv(claims, LAYOUT, "press_pump", policy, NOMINAL, "cpu") == commands.eval_argv(
-            load_plan("robustness_evaluation"), LAYOUT, "press_pump", policy, NOMINAL, "cpu")  # fmt: skip
+    claims, lender = load_plan("claims"), load_plan("recipe_evaluation")
+    assert claims.train.seed == lender.train.seed
+    for task in claims.tasks:
+        assert commands.record_argv(claims, LAYOUT, task) == commands.record_argv(lender, LAYOUT, task)
+        assert commands.decode_argv(claims, LAYOUT, task) == commands.decode_argv(lender, LAYOUT, task)
+        for run in lender.fusions:
+            trains = [commands.train_argv(plan, LAYOUT, task, run, "cpu") for plan in (claims, lender)]
+            evals = [commands.eval_argv(plan, LAYOUT, task, run, NOMINAL, "cpu") for plan in (claims, lender)]
+            assert trains[0] == trains[1] and evals[0] == evals[1]
     # The tokenizer: a recording's task string is its instruction (forcesim-record), and the words are sorted.
-    for plan in (claims, *lenders.values()):
+    for plan in (claims, lender):
         words = [TASKS[task].instruction for task in plan.vocabulary_tasks]
         build_tokenizer(words + commands.PROMPT_TEXT.get(plan.policy_type, []), tmp_path / plan.name)
-    made = {
-        name: (tmp_path / name / "tokenizer.json").read_bytes() for name in ("claims", "robustness", "recipe_replan")
-    }
-    assert made["claims"] == made["robustness"] == made["recipe_replan"]
+    made = [(tmp_path / plan.name / "tokenizer.json").read_bytes() for plan in (claims, lender)]
+    assert made[0] == made[1]
 
 
 @pytest.mark.parametrize("name", ["claims", "robustness"])
