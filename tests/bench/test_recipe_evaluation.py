@@ -16,10 +16,8 @@ def test_press_pumps_fvlmoe_is_recipe_combineds_run_so_it_is_not_trained_again(t
 
     from force_adapter_lerobot.tools.tokenizer import build_tokenizer
 
-    assert commands.record_argv(EVALUATION, LAYOUT, "press_pump") == commands.record_argv(COMBINED, LAYOUT, "press_pump")
-    assert commands.decode_argv(EVALUATION, LAYOUT, "press_pump") == commands.decode_argv(COMBINED, LAYOUT, "press_pump")
-    assert commands.train_argv(EVALUATION, LAYOUT, "press_pump", RECIPE, "cpu") == commands.train_argv(
-        COMBINED, LAYOUT, "press_pump", RECIPE, "cpu")  # fmt: skip
+    for build, args in ((commands.record_argv, ()), (commands.decode_argv, ()), (commands.train_argv, (RECIPE, "cpu"))):
+        assert build(EVALUATION, LAYOUT, "press_pump", *args) == build(COMBINED, LAYOUT, "press_pump", *args)
     # The tokenizer: the same three instructions, recorded here and named as vocabulary there (words sorted).
     assert set(EVALUATION.vocabulary_tasks) == set(COMBINED.vocabulary_tasks)
     for plan in (EVALUATION, COMBINED):
