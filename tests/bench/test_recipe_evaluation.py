@@ -5,6 +5,7 @@ from pathlib import Path
 from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.plan import load_plan
+from plan_tokenizer import plan_tokenizer_bytes
 
 LAYOUT = Layout(Path("/o"), Path("/r"))
 EVALUATION, COMBINED = load_plan("recipe_evaluation"), load_plan("recipe_combined")
@@ -12,19 +13,11 @@ RECIPE = "fvlmoe_flow4_augmented"
 
 
 def test_press_pumps_fvlmoe_is_recipe_combineds_run_so_it_is_not_trained_again(tmp_path):
-    from lerobot_env_forcesim.tasks import TASKS
-
-    from force_adapter_lerobot.tools.tokenizer import build_tokenizer
-
     for build, args in ((commands.record_argv, ()), (commands.decode_argv, ()), (commands.train_argv, (RECIPE, "cpu"))):
         assert build(EVALUATION, LAYOUT, "press_pump", *args) == build(COMBINED, LAYOUT, "press_pump", *args)
     # The tokenizer: the same three instructions, recorded here and named as vocabulary there (words sorted).
     assert set(EVALUATION.vocabulary_tasks) == set(COMBINED.vocabulary_tasks)
-    for plan in (EVALUATION, COMBINED):
-        words = [TASKS[task].instruction for task in plan.vocabulary_tasks]
-        build_tokenizer(words + commands.PROMPT_TEXT.get(plan.policy_type, []), tmp_path / plan.name)
-    made = [(tmp_path / plan.name / "tokenizer.json").read_bytes() for plan in (EVALUATION, COMBINED)]
-    assert made[0] == made[1]
+    assert plan_tokenizer_bytes(EVALUATION, tmp_path) == plan_tokenizer_bytes(COMBINED, tmp_path)
 
 
 def test_none_trains_with_the_same_draws_and_differs_only_in_the_force():

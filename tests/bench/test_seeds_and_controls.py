@@ -8,6 +8,7 @@ from force_adapter_bench.ownership import stage_definitions
 from force_adapter_bench.pipeline import build_stages
 from force_adapter_bench.plan import NOMINAL, load_plan, parse_plan
 from force_adapter_bench.scheduler import ProcessRunner
+from plan_tokenizer import plan_tokenizer_bytes
 
 BASE = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
 SEEDED = BASE + "[train]\nseed = 7\nseeds = 3\n"
@@ -256,10 +257,6 @@ def test_the_recipe_study_is_the_paper_plans_recipe_on_validation_seeds():
 
 def test_the_claims_plans_first_seed_runs_are_recipe_evaluations_on_both_tasks(tmp_path):
     """So a machine that ran recipe_evaluation lends claims those trainings, and their nominal cells."""
-    from lerobot_env_forcesim.tasks import TASKS
-
-    from force_adapter_lerobot.tools.tokenizer import build_tokenizer
-
     claims, lender = load_plan("claims"), load_plan("recipe_evaluation")
     assert claims.train.seed == lender.train.seed
     for task in claims.tasks:
@@ -269,12 +266,7 @@ def test_the_claims_plans_first_seed_runs_are_recipe_evaluations_on_both_tasks(t
             trains = [commands.train_argv(plan, LAYOUT, task, run, "cpu") for plan in (claims, lender)]
             evals = [commands.eval_argv(plan, LAYOUT, task, run, NOMINAL, "cpu") for plan in (claims, lender)]
             assert trains[0] == trains[1] and evals[0] == evals[1]
-    # The tokenizer: a recording's task string is its instruction (forcesim-record), and the words are sorted.
-    for plan in (claims, lender):
-        words = [TASKS[task].instruction for task in plan.vocabulary_tasks]
-        build_tokenizer(words + commands.PROMPT_TEXT.get(plan.policy_type, []), tmp_path / plan.name)
-    made = [(tmp_path / plan.name / "tokenizer.json").read_bytes() for plan in (claims, lender)]
-    assert made[0] == made[1]
+    assert plan_tokenizer_bytes(claims, tmp_path) == plan_tokenizer_bytes(lender, tmp_path)
 
 
 @pytest.mark.parametrize("name", ["claims", "robustness"])
