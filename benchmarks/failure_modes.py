@@ -36,6 +36,8 @@ def summarize(result: dict[str, Any], contact_n: float) -> dict[str, Any]:
     if "per_episode" not in result:
         raise ValueError(f"{result.get('task')!r}: the file has no 'per_episode' outcomes (a cell made before them)")
     task = result["task"]
+    if task not in TASKS:
+        raise ValueError(f"task {task!r} is not one of the simulator's tasks {sorted(TASKS)}")
     episodes = result["per_episode"]
     measures = sorted(set(episodes[0]) - OUTCOME_KEYS) if episodes else []
     modes: dict[str, list[dict[str, Any]]] = {mode: [] for mode in MODES}

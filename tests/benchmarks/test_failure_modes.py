@@ -34,6 +34,8 @@ def test_each_failure_gets_one_mode_with_its_seeds_and_mean_measure():
         "short_of_goal": {"episodes": 1, "seeds": [3], "mean_max_stroke_fraction": 0.5},
     }
     assert failure_modes.summarize(CELL, contact_n=1.0)["failures"]["short_of_goal"]["seeds"] == [3, 5]
+    with pytest.raises(ValueError, match=r"task 'peel_banana' is not one of the simulator's tasks \['insert_plug'"):
+        failure_modes.summarize({**CELL, "task": "peel_banana"}, contact_n=2.0)
 
 
 def test_the_cli_prints_every_file_and_refuses_one_without_per_episode_outcomes(tmp_path, capsys):
