@@ -33,12 +33,13 @@ def test_the_ablations_cells_of_the_paper_plans_policies_are_the_paper_plans_cel
         ("recipe_dagger", "recipe_replan", ["press_pump"], ["none", "fvlmoe"]),
         ("recipe_flow", "recipe_replan", ["press_pump"], ["fvlmoe"]),
         ("recipe_combined", "robustness", ["press_pump"], ["fvlmoe", "fvlmoe_augmented"]),
+        ("recipe_width", "recipe_combined", ["press_pump"], ["fvlmoe_flow4_augmented"]),
         ("claims", "recipe_evaluation", ["press_pump", "wipe_board"], ["none_flow4", "fvlmoe_flow4_augmented"]),
     ],
 )
 def test_the_cells_of_borrowed_runs_are_their_sources_cells(plan, source, tasks, runs):
     """These plans' base runs are another plan's (tests/bench/test_dagger.py, test_recipe_flow.py,
-    test_recipe_combined.py, test_seeds_and_controls.py), so their nominal cells are taken from its
+    test_recipe_combined.py, test_recipe_size.py, test_seeds_and_controls.py), so their nominal cells are taken from its
     results rather than trained and evaluated again."""
     for name in (f"{task}__{run}__nominal.json" for task in tasks for run in runs):
         committed = RESULTS / plan / "cells" / name

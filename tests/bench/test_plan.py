@@ -5,7 +5,16 @@ from pathlib import Path
 import pytest
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.ownership import stage_definitions
-from force_adapter_bench.plan import FORCE_REPLAY, FORCE_ZERO, FUSIONS, NOISY_SENSOR, NOMINAL, load_plan, parse_plan
+from force_adapter_bench.plan import (
+    FORCE_REPLAY,
+    FORCE_ZERO,
+    FUSIONS,
+    NOISY_SENSOR,
+    NOMINAL,
+    load_plan,
+    parse_plan,
+    shipped_plans,
+)
 
 MINIMAL = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
 
@@ -126,36 +135,14 @@ def test_bad_plans_are_refused_naming_the_field(text, message):
 def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
     with pytest.raises(
         ValueError,
-        match=r"unknown plan 'nope'; shipped plans: \['ablations', 'claims', 'demo', 'hosts_pi05', 'hosts_smolvla', 'paper', 'paper_press_pump_fvlmoe', 'pi05_gap', 'recipe_camera', 'recipe_combined', 'recipe_dagger', 'recipe_data', 'recipe_evaluation', 'recipe_flow', 'recipe_replan', 'recipe_steps', 'robustness', 'robustness_evaluation'\]",
+        match=r"unknown plan 'nope'; shipped plans: \['ablations', 'claims', 'demo', 'hosts_pi05', 'hosts_smolvla', 'paper', 'paper_press_pump_fvlmoe', 'pi05_gap', 'recipe_camera', 'recipe_combined', 'recipe_dagger', 'recipe_data', 'recipe_evaluation', 'recipe_flow', 'recipe_image', 'recipe_replan', 'recipe_steps', 'recipe_width', 'robustness', 'robustness_evaluation'\]",
     ):
         load_plan("nope")
     with pytest.raises(FileNotFoundError, match="does not exist"):
         load_plan(tmp_path / "missing.toml")
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        "demo",
-        "paper",
-        "hosts_pi05",
-        "hosts_smolvla",
-        "ablations",
-        "paper_press_pump_fvlmoe",
-        "claims",
-        "pi05_gap",
-        "recipe_camera",
-        "recipe_combined",
-        "recipe_dagger",
-        "recipe_data",
-        "recipe_evaluation",
-        "recipe_flow",
-        "recipe_replan",
-        "recipe_steps",
-        "robustness",
-        "robustness_evaluation",
-    ],
-)
+@pytest.mark.parametrize("name", shipped_plans())
 def test_each_shipped_plans_policy_fields_build_its_policy_type(name):
     import lerobot_policy_pi0_force  # noqa: F401
     import lerobot_policy_pi05_force  # noqa: F401  (registers the types, as LeRobot's plugin discovery does)

@@ -8,6 +8,7 @@ from force_adapter_bench.ownership import stage_definitions
 from force_adapter_bench.pipeline import build_stages
 from force_adapter_bench.plan import NOMINAL, load_plan, parse_plan
 from force_adapter_bench.scheduler import ProcessRunner
+from plan_policy import plan_policy_parameters
 from plan_tokenizer import plan_tokenizer_bytes
 
 BASE = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
@@ -144,11 +145,6 @@ def test_a_decoded_recording_is_a_stage_the_trainings_and_windows_read(tmp_path)
 
 
 def test_the_claims_plan_trains_every_policy_with_three_seeds_beside_capacity_controls_of_fvlmoes_size():
-    import draccus
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.configs.types import FeatureType, PolicyFeature
-    from lerobot.policies.factory import get_policy_class
-
     plan = load_plan("claims")
     assert plan.train.seeds >= 3 and plan.eval.split == "evaluation" and plan.eval.episodes >= 50
     assert [plan.fusion_of(name) for name in plan.fusions] == ["none", "state_concat", "fvlmoe", "fvlmoe", "none"]
@@ -156,15 +152,7 @@ def test_the_claims_plan_trains_every_policy_with_three_seeds_beside_capacity_co
     fvlmoe = "fvlmoe_flow4_augmented"
     assert {baseline for policy, baseline in plan.primary if policy == fvlmoe} == set(plan.fusions) - {fvlmoe}
     assert not plan.reads_force("fvlmoe_flow4_constant_force") and not plan.reads_force("none_flow4_wide")
-    features = {f"observation.images.{c}": PolicyFeature(FeatureType.VISUAL, (3, 64, 64)) for c in ("front", "wrist")}
-    features |= {"observation.state": PolicyFeature(FeatureType.STATE, (7,)),
-                 "observation.force": PolicyFeature(FeatureType.STATE, (6,))}  # fmt: skip
-    counts = {}
-    for name in plan.fusions:
-        fields = {**plan.policy_fields(name), "force_adapter": plan.adapter_options(name), "device": "cpu"}
-        config = draccus.decode(PreTrainedConfig.get_choice_class(plan.policy_type), fields)
-        config.input_features, config.output_features = features, {"action": PolicyFeature(FeatureType.ACTION, (7,))}
-        counts[name] = sum(p.numel() for p in get_policy_class(plan.policy_type)(config).parameters())
+    counts = {name: plan_policy_parameters(plan, name) for name in plan.fusions}
     assert counts["fvlmoe_flow4_constant_force"] == counts[fvlmoe] > counts["none_flow4"]
     assert abs(counts["none_flow4_wide"] - counts[fvlmoe]) <= 0.02 * counts[fvlmoe]
     assert counts == {
