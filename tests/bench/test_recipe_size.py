@@ -41,7 +41,7 @@ def test_the_width_studys_base_run_is_recipe_combineds_and_the_wide_one_differs_
         "--policy.expert_mlp_dim=256", "--policy.vision_width=128", "--policy.vision_mlp_dim=256",
         f"--output_dir=/o/train/press_pump/{wide}",
     ]  # fmt: skip
-    assert {plan_policy_parameters(WIDTH, run) for run in (CHOSEN, wide)} == {1_082_952, 3_796_104}
+    assert [plan_policy_parameters(WIDTH, run) for run in (CHOSEN, wide)] == [1_082_952, 3_796_104]
 
 
 def test_the_image_study_changes_only_the_image_size_from_recording_to_evaluation():
