@@ -27,8 +27,10 @@ def changes(argv: list[str], base: list[str]) -> list[str]:
 def test_both_studies_meet_recipe_combineds_validation_seeds_with_its_tokenizer(tmp_path):
     for plan in (WIDTH, IMAGE):
         assert plan.eval.split == "validation" and plan.eval.seeds == COMBINED.eval.seeds
-        assert plan.conditions("press_pump", CHOSEN) == [NOMINAL]
         assert plan_tokenizer_bytes(plan, tmp_path) == plan_tokenizer_bytes(COMBINED, tmp_path)
+    assert WIDTH.conditions("press_pump", CHOSEN) == [NOMINAL]
+    # the 96 px policy's learning curve: its 1,500-step checkpoint costs about the 64 px policy's 6,000 steps
+    assert IMAGE.conditions("press_pump", CHOSEN) == [NOMINAL, "step_1500", "step_3000", "step_4500"]
 
 
 def test_the_width_studys_base_run_is_recipe_combineds_and_the_wide_one_differs_only_in_its_widths():
