@@ -25,7 +25,8 @@ def wrench_of(observation: dict) -> np.ndarray:
 
 def test_the_wrench_is_added_after_the_robots_own_features_tared_at_connect(tmp_path):
     with NetFTEmulator(wrench=lambda t: WRENCH) as device:
-        robot = robot_from_flags(device, tmp_path)
+        # staleness is test_netft's: a 1 s timeout keeps a loaded machine's late emulator thread from failing this
+        robot = robot_from_flags(device, tmp_path, "--robot.sensor.timeout_s=1.0")
         assert list(robot.observation_features) == ["shoulder.pos", "elbow.pos", *NAMES]
         assert robot.action_features == robot.robot.action_features
         assert robot.cameras == {}  # the wrapped robot's, which lerobot-record reads
