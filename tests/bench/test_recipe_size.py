@@ -28,9 +28,7 @@ def test_both_studies_meet_recipe_combineds_validation_seeds_with_its_tokenizer(
     for plan in (WIDTH, IMAGE):
         assert plan.eval.split == "validation" and plan.eval.seeds == COMBINED.eval.seeds
         assert plan_tokenizer_bytes(plan, tmp_path) == plan_tokenizer_bytes(COMBINED, tmp_path)
-    assert WIDTH.conditions("press_pump", CHOSEN) == [NOMINAL]
-    # the 96 px policy's learning curve: its 1,500-step checkpoint costs about the 64 px policy's 6,000 steps
-    assert IMAGE.conditions("press_pump", CHOSEN) == [NOMINAL, "step_1500", "step_3000", "step_4500"]
+    assert WIDTH.conditions("press_pump", CHOSEN) == IMAGE.conditions("press_pump", CHOSEN) == [NOMINAL]
 
 
 def test_the_width_studys_base_run_is_recipe_combineds_and_the_wide_one_differs_only_in_its_widths():
@@ -46,11 +44,15 @@ def test_the_width_studys_base_run_is_recipe_combineds_and_the_wide_one_differs_
     assert [plan_policy_parameters(WIDTH, run) for run in (CHOSEN, wide)] == [1_082_952, 3_796_104]
 
 
-def test_the_image_study_changes_only_the_image_size_from_recording_to_evaluation():
+def test_the_image_study_changes_the_image_size_from_recording_to_evaluation_in_the_same_wall_time():
     record, decode, train, evaluate = argvs(IMAGE, CHOSEN)
     base_record, base_decode, base_train, base_eval = argvs(COMBINED, CHOSEN)
     assert record[record.index("--image-size") + 1] == "96" and base_record[record.index("--image-size") + 1] == "64"
     assert changes(record, base_record) == ["96"] and decode == base_decode
-    assert changes(train, base_train) == ["--policy.image_resolution=[96,96]"]
+    # a 96 px step costs about 4 of the 64 px ones: a quarter of the steps, its schedule decaying over them
+    assert (IMAGE.train.steps, COMBINED.train.steps) == (1500, 6000)
+    assert changes(train, base_train) == [
+        "--policy.image_resolution=[96,96]", "--policy.scheduler_decay_steps=1500", "--steps=1500",
+    ]  # fmt: skip
     assert changes(evaluate, base_eval) == ["--env.image_size=96"]
     assert plan_policy_parameters(IMAGE, CHOSEN) == 1_088_072  # 80 more patches' position embeddings of 64
