@@ -44,7 +44,7 @@ def test_the_width_studys_base_run_is_recipe_combineds_and_the_wide_one_differs_
     assert [plan_policy_parameters(WIDTH, run) for run in (CHOSEN, wide)] == [1_082_952, 3_796_104]
 
 
-def test_the_image_study_changes_the_image_size_from_recording_to_evaluation_in_the_same_wall_time():
+def test_the_image_study_changes_the_image_size_from_recording_to_evaluation_and_trains_a_quarter_of_the_steps():
     record, decode, train, evaluate = argvs(IMAGE, CHOSEN)
     base_record, base_decode, base_train, base_eval = argvs(COMBINED, CHOSEN)
     assert record[record.index("--image-size") + 1] == "96" and base_record[record.index("--image-size") + 1] == "64"
