@@ -93,6 +93,10 @@ class PressPumpExpert(Expert):
     """
 
     STROKE, CONTACT_N, HOVER = 0.015, 1.0, 0.012  # m, N, m above the seen head
+    STEP = 0.001  # m: how far each press step moves the setpoint down
+    MIN_TRAVEL = 0.0  # m: the shortest stroke, before which a stall is the spring's preload, not the stop
+    BLIND_DEPTH = STROKE + 0.005  # m below the seen head: where the blind expert presses to
+    BLIND_STEP = 0.01  # m: how far it moves the setpoint down a step (the action limit: straight there)
     # m: the pusher's axis this near the head's presses it through (the 15 mm pusher overlaps the 22 mm head;
     # tested from 30 mm off); the setpoint this far below hovering
     ON_HEAD, BELOW_HOVER = 0.03, 0.003
@@ -111,27 +115,41 @@ class PressPumpExpert(Expert):
             self.go("release")
         elif self.phase != "press" and on_head and not stroke_done:
             self.go("press")
-            self.last_z = tcp[2]
+            self.last_z = self.contact_z = tcp[2]
 
     def plan(self, tcp: np.ndarray, force: np.ndarray) -> np.ndarray:
         above = self.target + np.array([0, 0, self.HOVER])
         if self.phase == "approach":
             if np.linalg.norm(tcp - above) < 0.002:
                 self.go("press")
-                self.last_z = tcp[2]
+                self.last_z = self.contact_z = tcp[2]
             return above
         if self.phase == "press":
             if self.use_force:
                 moved = self.last_z - tcp[2]
                 self.last_z = tcp[2]
-                if force[2] > self.CONTACT_N and moved < 0.0003 and self.steps_in_phase > 2:
+                if force[2] <= self.CONTACT_N:
+                    self.contact_z = tcp[2]  # where the head was last touched lightly
+                travelled = self.contact_z - tcp[2] >= self.MIN_TRAVEL
+                if force[2] > self.CONTACT_N and moved < 0.3 * self.STEP and travelled and self.steps_in_phase > 2:
                     self.go("release")  # the tool no longer follows the setpoint: end of stroke
-                return self.setpoint + np.array([0, 0, -0.001])
-            bottom = self.target[2] - self.STROKE - 0.005
+                return self.setpoint + np.array([0, 0, -self.STEP])
+            bottom = self.target[2] - self.BLIND_DEPTH
             if self.setpoint[2] <= bottom + 1e-6:
                 self.go("release")
-            return np.array([*self.target[:2], bottom])
+            return np.array([*self.target[:2], max(self.setpoint[2] - self.BLIND_STEP, bottom)])
         return np.array([*self.target[:2], self.target[2] + 0.03])  # release: lift off
+
+
+class PressPumpV1Expert(PressPumpExpert):
+    """`PressPumpExpert` for `press_pump_v1`, pressing 0.3 mm a step: a policy that copies it and executes 10
+    actions of a chunk before it reads the force again gets at most 3 mm past the stop. It counts a stall
+    as the stop only 4 mm into the stroke (the preloaded spring stalls the tool at first touch). Blind, it
+    presses as slowly to 24 mm below the seen head: the best depth on the validation seeds
+    (`benchmarks/press_pump_v1_design.py`)."""
+
+    STEP, MIN_TRAVEL = 0.0003, 0.004
+    BLIND_DEPTH, BLIND_STEP = 0.024, STEP
 
 
 class WipeBoardExpert(Expert):
@@ -179,7 +197,12 @@ class WipeBoardExpert(Expert):
         return np.array([*xy, self.waypoints[0][2] - self.depth])
 
 
-EXPERTS = {"insert_plug": InsertPlugExpert, "press_pump": PressPumpExpert, "wipe_board": WipeBoardExpert}
+EXPERTS = {
+    "insert_plug": InsertPlugExpert,
+    "press_pump": PressPumpExpert,
+    "press_pump_v1": PressPumpV1Expert,
+    "wipe_board": WipeBoardExpert,
+}
 
 
 def make_expert(task: str, use_force: bool = True) -> Expert:

@@ -1,6 +1,10 @@
-"""Gymnasium ids: ``forcesim/<Task>-v0`` (e.g. ``forcesim/InsertPlug-v0``), one per task, variant as a kwarg."""
+"""Gymnasium ids: ``forcesim/<Task>-v<N>``, one per task, variant as a kwarg: a task's name ends in
+``_v<N>`` from its second version on (``press_pump_v1`` -> ``forcesim/PressPump-v1``), else version 0
+(``insert_plug`` -> ``forcesim/InsertPlug-v0``)."""
 
 from __future__ import annotations
+
+import re
 
 import gymnasium as gym
 
@@ -10,7 +14,8 @@ NAMESPACE = "forcesim"
 
 
 def gym_id(task: str) -> str:
-    return f"{NAMESPACE}/{''.join(part.title() for part in task.split('_'))}-v0"
+    base, version = (match[1], match[2]) if (match := re.fullmatch(r"(.+)_v(\d+)", task)) else (task, "0")
+    return f"{NAMESPACE}/{''.join(part.title() for part in base.split('_'))}-v{version}"
 
 
 def register_envs() -> None:

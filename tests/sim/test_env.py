@@ -25,6 +25,18 @@ def test_registered_ids_make_the_env_with_a_time_limit():
         env.close()
 
 
+def test_a_task_version_is_the_gym_ids_version():
+    assert gym_id("press_pump") == "forcesim/PressPump-v0" and gym_id("press_pump_v1") == "forcesim/PressPump-v1"
+    env = gym.make("forcesim/PressPump-v1", cameras=())
+    try:
+        assert (
+            env.unwrapped.task.name == "press_pump_v1"
+            and env.spec.max_episode_steps == TASKS["press_pump_v1"].max_steps
+        )
+    finally:
+        env.close()
+
+
 def rollout(env, seed, actions):
     observation, _ = env.reset(seed=seed)
     trace = [observation]
@@ -142,4 +154,6 @@ def test_an_env_left_open_at_exit_prints_nothing():
 
     script = "import lerobot_env_forcesim, gymnasium as gym\nenv = gym.make('forcesim/PressPump-v0', image_size=32)\nenv.reset(seed=0)\n"
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
-    assert done.returncode == 0 and "Traceback" not in done.stderr and "Exception ignored" not in done.stderr, done.stderr
+    assert done.returncode == 0 and "Traceback" not in done.stderr and "Exception ignored" not in done.stderr, (
+        done.stderr
+    )

@@ -28,6 +28,9 @@ class PressPump(Task):
     instruction = "press the pump head all the way down and release it"
     max_steps = 200
     force_limit = 20.0
+    base_height = BASE_HEIGHT
+    max_stroke = STROKE  # m: the pump body stands clear of the head at this stroke
+    stem_half = 0.02  # m: half the visible stem under the head, which reaches into the body
 
     @classmethod
     def variants(cls) -> tuple[str, ...]:
@@ -50,13 +53,13 @@ class PressPump(Task):
 
     def objects(self) -> list[ET.Element]:
         pump = ET.Element("body", {"name": "pump", "pos": f"0.5 0 {TABLE_TOP}", "mocap": "true"})
-        sub(pump, "geom", type="cylinder", size=(0.03, 0.1), pos=(0, 0, -0.1 + BASE_HEIGHT - STROKE - 2 * HEAD_HALF - 0.005),
+        sub(pump, "geom", type="cylinder", size=(0.03, 0.1), pos=(0, 0, -0.1 + self.base_height - self.max_stroke - 2 * HEAD_HALF - 0.005),
             rgba=(0.75, 0.75, 0.78, 1))  # fmt: skip
-        head = sub(pump, "body", name="head", pos=(0, 0, BASE_HEIGHT - HEAD_HALF))
+        head = sub(pump, "body", name="head", pos=(0, 0, self.base_height - HEAD_HALF))
         sub(head, "joint", name="plunger", type="slide", axis=(0, 0, 1), range=(-STROKE, 0), stiffness=500, damping=3,
             limited="true", solreflimit=(0.01, 1))  # fmt: skip
         sub(head, "geom", name="head", type="cylinder", size=(0.022, HEAD_HALF), rgba=(0.85, 0.3, 0.25, 1), mass=0.05)
-        sub(head, "geom", type="cylinder", size=(0.006, 0.02), pos=(0, 0, -0.02), rgba=(0.6, 0.6, 0.6, 1), mass=0.01,
+        sub(head, "geom", type="cylinder", size=(0.006, self.stem_half), pos=(0, 0, -self.stem_half), rgba=(0.6, 0.6, 0.6, 1), mass=0.01,
             contype=0, conaffinity=0)  # fmt: skip
         objects = [pump]
         if self.variant == "occluded":
@@ -73,18 +76,19 @@ class PressPump(Task):
         head_weight = model.body_subtreemass[model.body("head").id] * -model.opt.gravity[2]
         model.qpos_spring[self.joint.qposadr[0]] = head_weight / stiffness + 0.002  # preloaded against the top stop
         self.seen_height_error = rng.uniform(-0.005, 0.005)
+        self.stroke = STROKE
         self.pressed = 0.0
         self.released = False
 
     def perceived_target(self) -> np.ndarray:
         """The head's top face centre, as seen."""
-        return self.base + np.array([0.0, 0.0, BASE_HEIGHT + self.seen_height_error])
+        return self.base + np.array([0.0, 0.0, self.base_height + self.seen_height_error])
 
     def update(self, model: mujoco.MjModel, data: mujoco.MjData, view: StepView) -> None:
-        compression = -float(data.qpos[self.joint.qposadr[0]]) / STROKE
+        compression = -float(data.qpos[self.joint.qposadr[0]]) / self.stroke
         self.pressed = max(self.pressed, compression)
         self.metrics.extra["max_stroke_fraction"] = self.pressed
-        head_top = self.base[2] + BASE_HEIGHT - compression * STROKE
+        head_top = self.base[2] + self.base_height - compression * self.stroke
         off = view.tcp_pos[2] > head_top + 0.005 and view.wrench[2] < 0.5
         if self.pressed >= STROKE_DONE and compression < 0.1 and off:
             self.released = True
