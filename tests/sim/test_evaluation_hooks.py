@@ -77,7 +77,7 @@ def test_the_lerobot_config_passes_the_evaluation_options_and_tasks_pickle():
 
 @pytest.mark.parametrize(
     ("settings", "message"),
-    [({"task": "peel"}, r"--env.task must be one of \['insert_plug', 'press_pump', 'wipe_board'\], got 'peel'"),
+    [({"task": "peel"}, r"--env.task must be one of \['insert_plug', 'press_pump', 'press_pump_v1', 'wipe_board'\], got 'peel'"),
      ({"task": "press_pump", "variant": "tight"}, r"--env.variant must be one of \['default', 'high', 'occluded'\]")],
 )  # fmt: skip
 def test_an_unknown_task_or_variant_lists_the_known_ones(settings, message):
