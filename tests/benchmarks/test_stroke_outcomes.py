@@ -9,8 +9,9 @@ import pytest
 from script_loader import load_script
 
 BENCHMARKS = Path(__file__).parents[2] / "benchmarks"
-sys.path.insert(0, str(BENCHMARKS))  # the script imports its folder's failure_modes.py
+sys.path.insert(0, str(BENCHMARKS))  # the script imports its folder's failure_modes.py, as when run
 stroke_outcomes = load_script(BENCHMARKS / "stroke_outcomes.py")
+sys.path.remove(str(BENCHMARKS))
 
 
 def episode(seed: int, success: bool, peak: float) -> dict:
