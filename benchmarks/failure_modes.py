@@ -22,6 +22,7 @@ from lerobot_env_forcesim.tasks import TASKS
 
 OUTCOME_KEYS = {"seed", "success", "peak_force"}
 MODES = ("over_force_limit", "no_firm_contact", "short_of_goal")
+CONTACT_N = 2.0  # N: the default peak under which a failed episode never pressed firmly
 
 
 def failure_mode(episode: dict[str, Any], force_limit: float, contact_n: float) -> str:
@@ -62,7 +63,7 @@ def summarize(result: dict[str, Any], contact_n: float) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("files", nargs="+", type=Path, help="bench cells or reference files")
-    parser.add_argument("--contact", type=float, default=2.0, help="N: a peak under it never pressed")
+    parser.add_argument("--contact", type=float, default=CONTACT_N, help="N: a peak under it never pressed")
     args = parser.parse_args(argv)
     if not args.contact > 0:
         parser.error(f"--contact must be a force > 0 N, got {args.contact}")

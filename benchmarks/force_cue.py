@@ -4,8 +4,9 @@ Rolls the force-guided expert out on validation seeds (no camera is rendered) an
 its pressing steps once the head has moved ``--moved`` mm: labelled "at the stop" when the head is within
 ``--at-stop`` mm of its stroke's end, else "in the stroke". Prints JSON: how many readings of each, their
 median Fz, and the best balanced accuracy of a threshold on Fz (what a policy seeing one reading at a
-time could at best do with it), on the clean readings and after `augment_readings` with the bench
-recipe's augmentation at each ``--offsets`` (N; noise 0.3 N, scale 5%, as the recipe's). One thread.
+time could at best do with it), on the clean readings and after `augment_readings` with the press_pump_v1
+plan's augmentation (its FVLMoE's) but its force offset set to each ``--offsets`` (N; the torque offset
+scaled alike). One thread.
 
     python benchmarks/force_cue.py [--episodes 20] [--seed 50000] [--offsets 0 0.5 1 1.5]
 """
@@ -18,6 +19,7 @@ import json
 import numpy as np
 import torch
 from force_adapter_bench.machine import describe
+from force_adapter_bench.plan import load_plan
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.experts import make_expert, run_episode
 
@@ -25,6 +27,7 @@ from force_adapter.augmentation import augment_readings
 from force_adapter.config import ForceAugmentation
 
 TASK = "press_pump_v1"
+RECIPE = load_plan(TASK).adapter_options("fvlmoe_flow4_augmented")["augmentation"]  # the trained policy's
 FZ = 2  # the force axes are (Fx, Fy, Fz)
 
 
@@ -79,8 +82,10 @@ def main(argv: list[str] | None = None) -> None:
     batch = torch.from_numpy(readings).unsqueeze(1)  # [n, 1, 6]: one reading a sample
     augmented = {}
     for offset in args.offsets:
-        recipe = ForceAugmentation(force_noise=0.3, torque_noise=0.015, force_offset=offset,
-                                   torque_offset=offset / 20, scale_error=0.05)  # fmt: skip
+        scaled = offset / RECIPE["force_offset"]
+        recipe = ForceAugmentation(
+            **{**RECIPE, "force_offset": offset, "torque_offset": RECIPE["torque_offset"] * scaled}
+        )
         fz = augment_readings(batch, recipe)[:, 0, FZ].numpy()
         augmented[f"{offset:g}"] = round(best_balanced_accuracy(fz, at_stop), 3)
     print(json.dumps({

@@ -18,13 +18,12 @@ from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
-from failure_modes import MODES, failure_mode  # this folder's script: the same modes
+from failure_modes import CONTACT_N, MODES, failure_mode  # this folder's script: the same modes and threshold
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.tasks import TASKS
 from lerobot_env_forcesim.tasks.press_pump_v1 import STROKES
 
 TASK = "press_pump_v1"
-CONTACT_N = 2.0  # failure_modes.py's default: a peak under it never pressed
 
 
 def strokes_mm(seeds: list[int]) -> dict[int, float]:
