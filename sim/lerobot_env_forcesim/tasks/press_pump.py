@@ -23,6 +23,11 @@ HEAD_HALF = 0.005
 STROKE_DONE = 0.95  # the stroke fraction that counts as pressed all the way (success needs it)
 
 
+def head_weight(model: mujoco.MjModel) -> float:
+    """N: what the pump head (and its stem) weighs, which the spring carries before any push."""
+    return float(model.body_subtreemass[model.body("head").id] * -model.opt.gravity[2])
+
+
 class PressPump(Task):
     name = "press_pump"
     instruction = "press the pump head all the way down and release it"
@@ -73,8 +78,8 @@ class PressPump(Task):
         self.joint = model.joint("plunger")
         stiffness = rng.uniform(300, 800)
         model.jnt_stiffness[self.joint.id] = stiffness
-        head_weight = model.body_subtreemass[model.body("head").id] * -model.opt.gravity[2]
-        model.qpos_spring[self.joint.qposadr[0]] = head_weight / stiffness + 0.002  # preloaded against the top stop
+        # preloaded against the top stop
+        model.qpos_spring[self.joint.qposadr[0]] = head_weight(model) / stiffness + 0.002
         self.seen_height_error = rng.uniform(-0.005, 0.005)
         self.stroke = STROKE
         self.pressed = 0.0

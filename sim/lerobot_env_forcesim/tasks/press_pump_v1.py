@@ -16,7 +16,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .press_pump import PressPump
+from .press_pump import PressPump, head_weight
 
 STROKES = (0.006, 0.042)  # m, the stroke length's range
 STIFFNESS = (10.0, 15.0)  # N/m
@@ -37,5 +37,4 @@ class PressPumpV1(PressPump):
         model.jnt_range[self.joint.id] = (-self.stroke, 0.0)
         stiffness = rng.uniform(*STIFFNESS)
         model.jnt_stiffness[self.joint.id] = stiffness
-        head_weight = model.body_subtreemass[model.body("head").id] * -model.opt.gravity[2]
-        model.qpos_spring[self.joint.qposadr[0]] = (head_weight + rng.uniform(*PRELOAD)) / stiffness
+        model.qpos_spring[self.joint.qposadr[0]] = (head_weight(model) + rng.uniform(*PRELOAD)) / stiffness
