@@ -28,3 +28,18 @@ def test_both_policies_train_and_evaluate_as_recipe_combineds_but_on_press_pump_
     assert [a.replace("press_pump_v1", "press_pump") for a in record] == commands.record_argv(
         COMBINED, LAYOUT, "press_pump"
     )
+
+
+def test_the_offset_free_rows_differ_from_the_recipes_fvlmoe_only_in_the_offset_and_the_history():
+    def adapter_args(run: str) -> list[str]:
+        return [a for a in commands.train_argv(V1, LAYOUT, "press_pump_v1", run, "cpu") if "force_adapter" in a]
+
+    recipe = adapter_args("fvlmoe_flow4_augmented")
+    no_offset = [a for a in recipe if "_offset=" not in a]
+    assert len(no_offset) == len(recipe) - 2
+    assert adapter_args("fvlmoe_flow4_noise") == no_offset
+    history = adapter_args("fvlmoe_flow4_noise_history8")
+    assert history == no_offset[:2] + ["--policy.force_adapter.force_history=8"] + no_offset[2:]
+    for run in ("fvlmoe_flow4_noise", "fvlmoe_flow4_noise_history8"):
+        assert V1.conditions("press_pump_v1", run) == [NOMINAL, "force_zero", "force_replay"]
+    assert V1.primary == (("fvlmoe_flow4_augmented", "none_flow4"),)
