@@ -31,15 +31,18 @@ def test_both_policies_train_and_evaluate_as_recipe_combineds_but_on_press_pump_
 
 
 def test_the_offset_free_rows_differ_from_the_recipes_fvlmoe_only_in_the_offset_and_the_history():
-    def adapter_args(run: str) -> list[str]:
-        return [a for a in commands.train_argv(V1, LAYOUT, "press_pump_v1", run, "cpu") if "force_adapter" in a]
+    def train(run: str) -> list[str]:
+        return commands.train_argv(V1, LAYOUT, "press_pump_v1", run, "cpu")
 
-    recipe = adapter_args("fvlmoe_flow4_augmented")
-    no_offset = [a for a in recipe if "_offset=" not in a]
+    recipe = [a.replace("/fvlmoe_flow4_augmented", "/RUN") for a in train("fvlmoe_flow4_augmented")]
+    no_offset = [a for a in recipe if "augmentation." not in a or "_offset=" not in a]
     assert len(no_offset) == len(recipe) - 2
-    assert adapter_args("fvlmoe_flow4_noise") == no_offset
-    history = adapter_args("fvlmoe_flow4_noise_history8")
-    assert history == no_offset[:2] + ["--policy.force_adapter.force_history=8"] + no_offset[2:]
+    assert [a.replace("/fvlmoe_flow4_noise", "/RUN") for a in train("fvlmoe_flow4_noise")] == no_offset
+    history = [a.replace("fvlmoe_flow4_noise_history8", "RUN") for a in train("fvlmoe_flow4_noise_history8")]
+    # its own dataset copy carries the windows of 8 readings
+    windowed = [a.replace("__images", "__RUN") for a in no_offset]
+    flow = windowed.index("--policy.force_adapter.flow_samples=4")
+    assert history == windowed[: flow + 1] + ["--policy.force_adapter.force_history=8"] + windowed[flow + 1 :]
     for run in ("fvlmoe_flow4_noise", "fvlmoe_flow4_noise_history8"):
         assert V1.conditions("press_pump_v1", run) == [NOMINAL, "force_zero", "force_replay"]
     assert V1.primary == (("fvlmoe_flow4_augmented", "none_flow4"),)
