@@ -38,7 +38,7 @@ def pressing_readings(seeds: range, moved_mm: float, at_stop_mm: float) -> tuple
     readings, at_stop = [], []
 
     def keep(observation: dict, action: np.ndarray) -> None:
-        depth_mm = -env.data.qpos[env.task.joint.qposadr[0]] * 1e3
+        depth_mm = env.task.depth(env.data) * 1e3
         if expert.phase == "press" and depth_mm >= moved_mm:
             readings.append(np.asarray(observation["force"], dtype=np.float32))
             at_stop.append(depth_mm >= env.task.stroke * 1e3 - at_stop_mm)

@@ -89,8 +89,12 @@ class PressPump(Task):
         """The head's top face centre, as seen."""
         return self.base + np.array([0.0, 0.0, self.base_height + self.seen_height_error])
 
+    def depth(self, data: mujoco.MjData) -> float:
+        """m: how far the head is pressed below its rest (the plunger joint's negated position)."""
+        return -float(data.qpos[self.joint.qposadr[0]])
+
     def update(self, model: mujoco.MjModel, data: mujoco.MjData, view: StepView) -> None:
-        compression = -float(data.qpos[self.joint.qposadr[0]]) / self.stroke
+        compression = self.depth(data) / self.stroke
         self.pressed = max(self.pressed, compression)
         self.metrics.extra["max_stroke_fraction"] = self.pressed
         head_top = self.base[2] + self.base_height - compression * self.stroke
