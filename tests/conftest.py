@@ -1,4 +1,6 @@
+import atexit
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -10,10 +12,20 @@ sys.path.insert(0, str(HELPERS))
 
 # Offline by construction: nothing may come from the hub. The PaliGemma tokenizer pi0's and pi05's
 # processors ask for is built locally into this cache (tests/helpers/offline_assets.py). A fresh cache
-# and LeRobot home for each process (each pytest-xdist worker too): never the user's, never shared.
+# and LeRobot home for each process (each pytest-xdist worker too): never the user's, never shared, and
+# removed when the process exits.
+
+
+def _scratch_folder(prefix: str) -> str:
+    """A new temporary folder that is deleted when this process exits."""
+    folder = tempfile.mkdtemp(prefix=prefix)
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
+
+
 os.environ["HF_HUB_OFFLINE"] = "1"
-os.environ["HF_HUB_CACHE"] = tempfile.mkdtemp(prefix="force-adapter-hub-")
-os.environ["HF_LEROBOT_HOME"] = tempfile.mkdtemp(prefix="force-adapter-lerobot-")
+os.environ["HF_HUB_CACHE"] = _scratch_folder("force-adapter-hub-")
+os.environ["HF_LEROBOT_HOME"] = _scratch_folder("force-adapter-lerobot-")
 
 import pytest
 import torch
@@ -33,11 +45,13 @@ def pytest_configure(config: pytest.Config) -> None:
     moves itself."""
     is_xdist_controller = bool(getattr(config.option, "numprocesses", None)) and not hasattr(config, "workerinput")
     if not is_xdist_controller:
-        os.chdir(tempfile.mkdtemp(prefix="force-adapter-cwd-"))
+        os.chdir(_scratch_folder("force-adapter-cwd-"))
 
 
 def _tree_changes() -> set[str]:
-    done = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"], capture_output=True, text=True, check=False)
+    done = subprocess.run(
+        ["git", "-C", str(ROOT), "status", "--porcelain"], capture_output=True, text=True, check=False
+    )
     return set(done.stdout.splitlines()) if done.returncode == 0 else set()
 
 
