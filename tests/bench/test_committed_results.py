@@ -67,6 +67,7 @@ def test_the_cells_of_borrowed_runs_are_their_sources_cells(plan, source, tasks,
         "press_pump_v1",
         "robustness",
         "robustness_evaluation",
+        "pi05_gap_evaluation",
     ],
 )
 def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
