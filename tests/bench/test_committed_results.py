@@ -67,6 +67,7 @@ def test_the_cells_of_borrowed_runs_are_their_sources_cells(plan, source, tasks,
         "press_pump_v1",
         "robustness",
         "robustness_evaluation",
+        "pi05_gap",
         "pi05_gap_evaluation",
     ],
 )
