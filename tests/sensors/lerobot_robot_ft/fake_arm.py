@@ -13,20 +13,43 @@ from lerobot_robot_ft import NetFTEmulator, WithFTSensor
 JOINTS = ("shoulder.pos", "elbow.pos")
 
 
+class _NoHardware:
+    """The connection life cycle of a device that has nothing to connect to: a flag, always calibrated."""
+
+    connected = False
+
+    @property
+    def is_connected(self) -> bool:
+        return self.connected
+
+    @property
+    def is_calibrated(self) -> bool:
+        return True
+
+    def connect(self, calibrate: bool = True) -> None:
+        self.connected = True
+
+    def calibrate(self) -> None: ...
+
+    def configure(self) -> None: ...
+
+    def disconnect(self) -> None:
+        self.connected = False
+
+
 @RobotConfig.register_subclass("fake_arm")
 @dataclass(kw_only=True)
 class FakeArmConfig(RobotConfig):
     observe: tuple[str, ...] = JOINTS
 
 
-class FakeArm(Robot):
+class FakeArm(_NoHardware, Robot):
     config_class = FakeArmConfig
     name = "fake_arm"
 
     def __init__(self, config: FakeArmConfig) -> None:
         super().__init__(config)
         self.config = config
-        self.connected = False
         self.sent: list[dict] = []
 
     @property
@@ -37,30 +60,12 @@ class FakeArm(Robot):
     def action_features(self) -> dict:
         return dict.fromkeys(JOINTS, float)
 
-    @property
-    def is_connected(self) -> bool:
-        return self.connected
-
-    @property
-    def is_calibrated(self) -> bool:
-        return True
-
-    def connect(self, calibrate: bool = True) -> None:
-        self.connected = True
-
-    def calibrate(self) -> None: ...
-
-    def configure(self) -> None: ...
-
     def get_observation(self) -> dict:
         return {name: 0.5 * (i + 1) for i, name in enumerate(self.config.observe)}
 
     def send_action(self, action: dict) -> dict:
         self.sent.append(action)
         return action
-
-    def disconnect(self) -> None:
-        self.connected = False
 
 
 @TeleoperatorConfig.register_subclass("fake_leader")
@@ -69,14 +74,10 @@ class FakeLeaderConfig(TeleoperatorConfig):
     pass
 
 
-class FakeLeader(Teleoperator):
+class FakeLeader(_NoHardware, Teleoperator):
     config_class = FakeLeaderConfig
     name = "fake_leader"
     actions_given = 0  # by every instance: lets a test make the contact begin after a few frames
-
-    def __init__(self, config: FakeLeaderConfig) -> None:
-        super().__init__(config)
-        self.connected = False
 
     @property
     def action_features(self) -> dict:
@@ -86,29 +87,11 @@ class FakeLeader(Teleoperator):
     def feedback_features(self) -> dict:
         return {}
 
-    @property
-    def is_connected(self) -> bool:
-        return self.connected
-
-    @property
-    def is_calibrated(self) -> bool:
-        return True
-
-    def connect(self, calibrate: bool = True) -> None:
-        self.connected = True
-
-    def calibrate(self) -> None: ...
-
-    def configure(self) -> None: ...
-
     def get_action(self) -> dict:
         FakeLeader.actions_given += 1
         return {"shoulder.pos": 0.1, "elbow.pos": -0.1}
 
     def send_feedback(self, feedback: dict) -> None: ...
-
-    def disconnect(self) -> None:
-        self.connected = False
 
 
 WRENCH = np.array([1.5, -2.25, -10.0, 0.125, -0.5, 0.03])
