@@ -71,6 +71,18 @@ def assert_resumes_exactly(output: Path, root: Path, resume_from: int = 2, end: 
     return log
 
 
+def host_assets(root: Path, kind: str) -> dict:
+    """What a host's CLI tests share, under ``root``: the local tokenizer installed, one tiny force dataset
+    (``dataset``) and a tiny random ``kind`` checkpoint saved with its own processors (its folder under the
+    key ``kind``, the policy itself under ``base``)."""
+    from offline_assets import install_tokenizer, make_force_dataset, save_tiny_base
+
+    install_tokenizer()
+    dataset = make_force_dataset(root / "dataset")
+    base = save_tiny_base(root / kind, dataset, kind)
+    return {"root": root, "dataset": root / "dataset", kind: root / kind, "base": base}
+
+
 def train_argv(kind: str, base: Path, dataset: Path, output: Path, *extra: str) -> list[str]:
     """``lerobot-train`` of the tiny ``<kind>_force`` from the base checkpoint ``base``: 4 steps of batch 2,
     a checkpoint every 2 (so a run can be resumed from step 2), logged every step."""

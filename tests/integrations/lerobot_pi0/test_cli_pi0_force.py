@@ -12,23 +12,14 @@ from pathlib import Path
 
 import pytest
 import torch
-from cli import accelerate_launch, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
-from offline_assets import (
-    install_tokenizer,
-    make_force_dataset,
-    make_state_wrench_dataset,
-    save_tiny_base,
-)
+from cli import accelerate_launch, assert_resumes_exactly, eval_on_force_test_env, host_assets, run, train_argv
+from offline_assets import make_force_dataset, make_state_wrench_dataset
 from safetensors.torch import load_file
 
 
 @pytest.fixture(scope="module")
-def assets(tmp_path_factory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("cli")
-    install_tokenizer()
-    dataset = make_force_dataset(root / "dataset")
-    save_tiny_base(root / "pi0", dataset, "pi0")
-    return {"root": root, "dataset": root / "dataset", "pi0": root / "pi0"}
+def assets(tmp_path_factory) -> dict:
+    return host_assets(tmp_path_factory.mktemp("cli"), "pi0")
 
 
 def train_args(assets: dict[str, Path], output: Path, *extra: str, dataset: Path | None = None) -> list[str]:

@@ -9,19 +9,15 @@ import json
 
 import pytest
 import torch
-from cli import assert_resumes_exactly, eval_on_force_test_env, run, train_argv
+from cli import assert_resumes_exactly, eval_on_force_test_env, host_assets, run, train_argv
 from lerobot.configs.types import FeatureType, PolicyFeature
-from offline_assets import install_tokenizer, make_force_dataset, save_tiny_base, tiny_settings
+from offline_assets import tiny_settings
 from safetensors.torch import load_file
 
 
 @pytest.fixture(scope="module")
 def assets(tmp_path_factory) -> dict:
-    root = tmp_path_factory.mktemp("cli_pi05")
-    install_tokenizer()
-    dataset = make_force_dataset(root / "dataset")
-    base = save_tiny_base(root / "pi05", dataset, "pi05")
-    return {"root": root, "dataset": root / "dataset", "pi05": root / "pi05", "base": base}
+    return host_assets(tmp_path_factory.mktemp("cli_pi05"), "pi05")
 
 
 def train_args(assets: dict, output, *extra: str) -> list[str]:

@@ -8,18 +8,13 @@ from __future__ import annotations
 
 import pytest
 import torch
-from cli import accelerate_launch, assert_resumes_exactly, eval_on_force_test_env, run, train_argv
-from offline_assets import install_tokenizer, make_force_dataset, save_tiny_base
+from cli import accelerate_launch, assert_resumes_exactly, eval_on_force_test_env, host_assets, run, train_argv
 from safetensors.torch import load_file
 
 
 @pytest.fixture(scope="module")
 def assets(tmp_path_factory) -> dict:
-    root = tmp_path_factory.mktemp("cli_smolvla")
-    install_tokenizer()
-    dataset = make_force_dataset(root / "dataset")
-    base = save_tiny_base(root / "smolvla", dataset, "smolvla")
-    return {"root": root, "dataset": root / "dataset", "smolvla": root / "smolvla", "base": base}
+    return host_assets(tmp_path_factory.mktemp("cli_smolvla"), "smolvla")
 
 
 def train_args(assets: dict, output, *extra: str) -> list[str]:
