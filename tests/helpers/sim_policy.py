@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -67,3 +69,17 @@ def assert_each_force_given_was_sensed(given: list, observed: list) -> None:
     for force in given:
         assert force.shape == (1, 6)
         assert np.abs(sensed - force.numpy()).max(axis=1).min() < 1e-5
+
+
+def run_lerobot_rollout(monkeypatch, argv: list[str]) -> None:
+    """``lerobot-rollout`` with ``argv`` in this process, leaving the signal handlers as it found them
+    (LeRobot installs its own for SIGINT and SIGTERM)."""
+    from lerobot.scripts import lerobot_rollout
+
+    monkeypatch.setattr(sys, "argv", argv)
+    handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        lerobot_rollout.main()
+    finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)

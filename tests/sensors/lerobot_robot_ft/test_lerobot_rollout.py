@@ -3,12 +3,9 @@ simulated robot with its wrist sensor, as on hardware: actions applied, the sens
 the policy, each episode's outcome written."""
 
 import json
-import signal
-import sys
 
 import pytest
-from lerobot.scripts import lerobot_rollout
-from sim_policy import assert_each_force_given_was_sensed, record_forces, save_sim_policy
+from sim_policy import assert_each_force_given_was_sensed, record_forces, run_lerobot_rollout, save_sim_policy
 
 EPISODE_S, DURATION_S, FPS = 1.0, 6.0, 20
 
@@ -43,13 +40,7 @@ def test_lerobot_rollout_drives_the_simulator_with_the_force_the_sensor_read(
     checkpoint, tmp_path, monkeypatch, inference
 ):
     given, observed = record_forces(monkeypatch)
-    monkeypatch.setattr(sys, "argv", rollout_argv(checkpoint, tmp_path, *inference))
-    handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}  # LeRobot sets its own
-    try:
-        lerobot_rollout.main()
-    finally:
-        for signum, handler in handlers.items():
-            signal.signal(signum, handler)
+    run_lerobot_rollout(monkeypatch, rollout_argv(checkpoint, tmp_path, *inference))
 
     episodes = [json.loads(line) for line in (tmp_path / "episodes.jsonl").read_text().splitlines()]
     assert len(episodes) >= 2  # each ended one written: its time ran out, or the rollout's end cut it

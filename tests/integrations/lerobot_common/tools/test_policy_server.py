@@ -2,20 +2,17 @@
 checkpoint to ``lerobot-rollout --inference.type=remote`` driving the simulator with its wrist sensor, on the
 loopback; endpoints beyond the loopback refused unless allowed; the serving contract with the wrench."""
 
-import signal
-import sys
 import threading
 
 import pytest
 from cli import free_port
 from lerobot.inference import FeatureSpec
 from lerobot.remote_inference import ExecutionConfig, ModelConfig, PolicyServer, SessionWorker, load_deployment
-from lerobot.scripts import lerobot_rollout
 from lerobot.transport import ZenohConfig, ZenohTransport
 from lerobot_env_forcesim.robot import ACTION_NAMES, STATE_NAMES
 from lerobot_policy_pi0_force.modeling_pi0_force import PI0ForcePolicy
 from lerobot_robot_ft import AXES
-from sim_policy import assert_each_force_given_was_sensed, record_forces, save_sim_policy
+from sim_policy import assert_each_force_given_was_sensed, record_forces, run_lerobot_rollout, save_sim_policy
 
 from force_adapter import ConfigError
 from force_adapter_lerobot.tools.policy_server import ForcePolicyServerConfig, is_loopback
@@ -93,7 +90,7 @@ def test_lerobot_rollout_is_served_chunks_over_the_loopback_with_the_force_the_s
     serving = threading.Thread(target=server.serve, daemon=True)
     serving.start()
     given.clear()  # the warm-up's zero observations
-    monkeypatch.setattr(sys, "argv", [
+    argv = [
         "lerobot-rollout", "--strategy.type=base", "--inference.type=remote", f"--inference.endpoint={endpoint}",
         "--inference.deployment=press", f"--inference.semantics={SEMANTICS}", "--robot.type=with_ft_sensor",
         "--robot.rollout_names=true", "--robot.max_age_s=1", f"--robot.calibration_dir={tmp_path}",
@@ -101,13 +98,10 @@ def test_lerobot_rollout_is_served_chunks_over_the_loopback_with_the_force_the_s
         "--robot.robot.real_time=false", f"--robot.robot.calibration_dir={tmp_path}", "--robot.sensor.type=forcesim",
         "--task=press the pump", f"--fps={FPS}", f"--duration={DURATION_S}", "--return_to_initial_position=false",
         "--play_sounds=false",
-    ])  # fmt: skip
-    handlers = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}  # LeRobot sets its own
+    ]  # fmt: skip
     try:
-        lerobot_rollout.main()
+        run_lerobot_rollout(monkeypatch, argv)
     finally:
-        for signum, handler in handlers.items():
-            signal.signal(signum, handler)
         server.stop()
         serving.join(timeout=30)
     assert not serving.is_alive()
