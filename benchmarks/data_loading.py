@@ -24,7 +24,7 @@ from pathlib import Path
 import torch
 from flow_samples import make_batch, make_policy, step_seconds  # this folder's script: the plan's policy
 from force_adapter_bench.machine import cpu_model, stack_versions
-from force_adapter_bench.plan import load_plan
+from force_adapter_bench.plan_file import load_plan
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot_env_forcesim.record import record
 

@@ -23,7 +23,7 @@ import time
 
 import torch
 from force_adapter_bench.machine import cpu_model, stack_versions
-from force_adapter_bench.plan import load_plan
+from force_adapter_bench.plan_file import load_plan
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot_env_forcesim.env import CAMERAS
 from lerobot_env_forcesim.record import ACTION_NAMES, STATE_NAMES

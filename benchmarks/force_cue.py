@@ -19,7 +19,7 @@ import json
 import numpy as np
 import torch
 from force_adapter_bench.machine import describe
-from force_adapter_bench.plan import load_plan
+from force_adapter_bench.plan_file import load_plan
 from lerobot_env_forcesim.env import ForceSimEnv
 from lerobot_env_forcesim.experts import make_expert, run_episode
 

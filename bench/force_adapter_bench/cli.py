@@ -25,7 +25,8 @@ from lerobot_env_forcesim.tasks import TASKS
 from .commands import Layout
 from .ownership import check_folders, claim_folders, exclusive_use
 from .pipeline import build_stages
-from .plan import EvalPlan, load_plan, shipped_plans
+from .plan import EvalPlan
+from .plan_file import load_plan, shipped_plans
 from .report import load_cells, rate, write_report
 from .scheduler import ProcessRunner, StageFailed, Terminated, run_stages, subprocess_env, terminations_interrupt
 

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from . import commands
 from .commands import Layout
-from .plan import Plan, parse_plan
+from .plan import Plan
+from .plan_file import parse_plan
 
 PLAN_FILE = "plan.toml"
 LOCK_FILE = ".lock"

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 from force_adapter_bench.commands import Layout, eval_argv, record_argv, resume_argv, train_argv, windows_argv
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan_file import parse_plan
 
 PLAN = parse_plan(
     'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\nimage_size = 48\n'
@@ -104,7 +104,7 @@ def test_the_tool_wrist_camera_reaches_the_recording_and_every_evaluation_and_le
 
 def test_the_tokenizer_covers_pi05s_digitized_state_only_for_pi05():
     from force_adapter_bench.commands import tokenizer_argv
-    from force_adapter_bench.plan import load_plan
+    from force_adapter_bench.plan_file import load_plan
 
     assert "--extra-text" not in tokenizer_argv(PLAN, LAYOUT)
     argv = tokenizer_argv(load_plan("hosts_pi05"), LAYOUT)
@@ -114,7 +114,7 @@ def test_the_tokenizer_covers_pi05s_digitized_state_only_for_pi05():
 
 def test_the_tokenizer_learns_the_vocabulary_tasks_the_plan_does_not_record():
     from force_adapter_bench.commands import tokenizer_argv
-    from force_adapter_bench.plan import parse_plan
+    from force_adapter_bench.plan_file import parse_plan
 
     plan = parse_plan(
         'name = "t"\ntasks = ["press_pump"]\nvocabulary = ["wipe_board", "press_pump"]\nfusions = ["none"]\n'

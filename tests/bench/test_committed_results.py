@@ -6,7 +6,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from force_adapter_bench.plan import load_plan
+from force_adapter_bench.plan_file import load_plan
 from force_adapter_bench.report import write_report
 
 RESULTS = Path(__file__).parents[2] / "benchmarks" / "results" / "closed_loop"

@@ -3,7 +3,7 @@
 import pytest
 from bench_cells import cell
 from force_adapter_bench.comparisons import POOLED, comparisons, render
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan_file import parse_plan
 from force_adapter_bench.stats import fisher_exact, holm, mcnemar_exact
 
 PLAN = parse_plan(

@@ -9,7 +9,7 @@ from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.ownership import stage_definitions
 from force_adapter_bench.pipeline import build_stages
-from force_adapter_bench.plan import load_plan, parse_plan
+from force_adapter_bench.plan_file import load_plan, parse_plan
 from force_adapter_bench.report import render_markdown, stage_walls
 from force_adapter_bench.scheduler import ProcessRunner
 

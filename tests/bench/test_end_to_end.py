@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.ownership import claim_folders
-from force_adapter_bench.plan import load_plan
+from force_adapter_bench.plan_file import load_plan
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 BIN = Path(sys.executable).parent

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.ownership import check_folders, claim_folders, exclusive_use, stage_definitions
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan_file import parse_plan
 from force_adapter_bench.scheduler import ProcessRunner
 
 PLAN = parse_plan(

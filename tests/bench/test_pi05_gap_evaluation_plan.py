@@ -4,7 +4,8 @@ from pathlib import Path
 
 from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.plan import NOMINAL, load_plan
+from force_adapter_bench.plan import NOMINAL
+from force_adapter_bench.plan_file import load_plan
 
 LAYOUT = Layout(Path("/o"), Path("/r"))
 FINAL, GAP = load_plan("pi05_gap_evaluation"), load_plan("pi05_gap")

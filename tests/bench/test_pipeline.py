@@ -10,7 +10,7 @@ import pytest
 import torch
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.pipeline import build_stages, remove_stage_folder, write_force_traces
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan_file import parse_plan
 from force_adapter_bench.scheduler import ProcessRunner, Stage, StageFailed, run_stages
 from safetensors.torch import save_file
 

@@ -11,10 +11,8 @@ from force_adapter_bench.plan import (
     FUSIONS,
     NOISY_SENSOR,
     NOMINAL,
-    load_plan,
-    parse_plan,
-    shipped_plans,
 )
+from force_adapter_bench.plan_file import load_plan, parse_plan, shipped_plans
 
 MINIMAL = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
 

@@ -5,7 +5,7 @@ import statistics
 import pytest
 from bench_cells import cell, write_cells
 from force_adapter_bench.comparisons import comparisons
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan_file import parse_plan
 from force_adapter_bench.pooling import as_runs, pool, pool_runs, render_seeds
 from force_adapter_bench.report import write_report
 

@@ -4,7 +4,8 @@ from pathlib import Path
 
 from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.plan import NOMINAL, load_plan
+from force_adapter_bench.plan import NOMINAL
+from force_adapter_bench.plan_file import load_plan
 
 LAYOUT = Layout(Path("/o"), Path("/r"))
 V1, COMBINED = load_plan("press_pump_v1"), load_plan("recipe_combined")

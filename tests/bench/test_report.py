@@ -5,7 +5,7 @@ import json
 import pytest
 from bench_cells import cell
 from force_adapter_bench.cells import summarize_eval
-from force_adapter_bench.plan import parse_plan
+from force_adapter_bench.plan_file import parse_plan
 from force_adapter_bench.report import (
     load_cells,
     render_markdown,
@@ -206,7 +206,7 @@ def test_a_report_rendered_again_elsewhere_keeps_what_only_its_earlier_report_kn
 
 def test_the_scripted_experts_are_reference_rows_and_a_baseline_on_the_same_seeds(tmp_path):
     seeds = range(100, 104)
-    per_episode = lambda won: [{"seed": s, "success": s in won, "peak_force": 1.0} for s in seeds]  # noqa: E731
+    per_episode = lambda won: [{"seed": s, "success": s in won, "peak_force": 1.0} for s in seeds]
     cells = [cell("press_pump", "none", "nominal", 1, per_episode=per_episode({100})),
              cell("press_pump", "fvlmoe", "nominal", 3, per_episode=per_episode({100, 101, 102}))]  # fmt: skip
     for c in cells:

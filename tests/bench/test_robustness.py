@@ -7,7 +7,7 @@ import pytest
 from bench_cells import cell, write_cells
 from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
-from force_adapter_bench.plan import load_plan, parse_plan
+from force_adapter_bench.plan_file import load_plan, parse_plan
 from force_adapter_bench.report import write_report
 
 PLAN = parse_plan(

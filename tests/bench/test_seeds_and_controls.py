@@ -6,7 +6,8 @@ from force_adapter_bench import commands
 from force_adapter_bench.commands import Layout
 from force_adapter_bench.ownership import stage_definitions
 from force_adapter_bench.pipeline import build_stages
-from force_adapter_bench.plan import NOMINAL, load_plan, parse_plan
+from force_adapter_bench.plan import NOMINAL
+from force_adapter_bench.plan_file import load_plan, parse_plan
 from force_adapter_bench.scheduler import ProcessRunner
 from plan_policy import plan_policy_parameters
 from plan_tokenizer import plan_tokenizer_bytes
