@@ -89,3 +89,11 @@ def read_metrics(path: Path) -> dict[int, dict[str, Any]]:
 def _mean(values) -> float:
     values = list(values)
     return math.fsum(values) / len(values)
+
+
+def rate(cell: dict[str, Any] | None) -> str:
+    """A cell's success rate with its Wilson 95% interval, as a table shows it ("-": not evaluated)."""
+    if cell is None:
+        return "-"
+    low, high = cell["wilson95"]
+    return f"{100 * cell['success_rate']:.0f}% [{100 * low:.0f}-{100 * high:.0f}]"

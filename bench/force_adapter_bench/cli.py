@@ -22,12 +22,13 @@ from pathlib import Path
 from lerobot_env_forcesim.scene import WRIST_CAMERAS
 from lerobot_env_forcesim.tasks import TASKS
 
+from .cells import rate
 from .commands import Layout
 from .ownership import check_folders, claim_folders, exclusive_use
 from .pipeline import build_stages
 from .plan import EvalPlan
 from .plan_file import load_plan, shipped_plans
-from .report import load_cells, rate, write_report
+from .report import load_cells, write_report
 from .scheduler import ProcessRunner, StageFailed, Terminated, run_stages, subprocess_env, terminations_interrupt
 
 

@@ -1,4 +1,4 @@
-"""The report: markdown tables in the shape of ForceVLA's, PNG plots, and one JSON of every cell.
+"""The report: markdown tables in the shape of ForceVLA's, PNG plots (`plots`), and one JSON of every cell.
 
 Tables: success per task and fusion with the average (the paper's Table 1), force sensitivity
 (each force-reading policy with its force zeroed and replaced by another episode's), the force
@@ -15,10 +15,12 @@ from typing import Any
 
 from force_adapter.fusions import FUSIONS
 
+from . import curves, robustness
+from .cells import rate
 from .comparisons import render as render_comparisons
 from .machine import describe
-from . import robustness
 from .plan import ACTIONS_PREFIX, FAULT_PREFIX, FORCE_REPLAY, FORCE_ZERO, NOMINAL, STEP_PREFIX, VALIDATION, Plan
+from .plots import plot
 from .pooling import pool_runs, render_seeds
 from .stats import intervals_overlap, wilson_interval
 
@@ -61,13 +63,6 @@ def _load_results(folder: Path, who: str) -> dict[tuple[str, str, str], dict[str
     return found
 
 
-def rate(cell: dict[str, Any] | None) -> str:
-    if cell is None:
-        return "-"
-    low, high = cell["wilson95"]
-    return f"{100 * cell['success_rate']:.0f}% [{100 * low:.0f}-{100 * high:.0f}]"
-
-
 def sensitivity_verdict(nominal: dict, zero: dict | None, replay: dict | None) -> str:
     """Whether a policy uses the force: success must drop when its force reading is taken away."""
     perturbed = [c for c in (zero, replay) if c is not None]
@@ -104,7 +99,10 @@ def render_markdown(
     lines += render_comparisons(plan, cells, references)
     lines += _sensitivity(plan, cells)
     lines += (
-        _measures(plan, cells) + _generalization(plan, cells) + robustness.render(plan, cells) + _curves(plan, cells)
+        _measures(plan, cells)
+        + _generalization(plan, cells)
+        + robustness.render(plan, cells)
+        + curves.render(plan, cells)
     )
     lines += _action_steps(plan, cells)
     lines += _setup(plan, runs, walls, machine)
@@ -140,8 +138,8 @@ def _main_table(plan: Plan, cells: dict, references: dict) -> list[str]:
         if any(row):
             lines.append(f"| {name} | " + " | ".join([*map(rate, row), _average(row), *("" for _ in reported)]) + " |")
     if reported:
-        lines += ["", f"Published: {plan.published.source}. Its set-up is not this benchmark's: compare the "
-                  "ordering of the policies, not the rates."]  # fmt: skip
+        lines += ["", (f"Published: {plan.published.source}. Its set-up is not this benchmark's: compare the "
+                       "ordering of the policies, not the rates.")]  # fmt: skip
     return [*lines, ""]
 
 
@@ -199,9 +197,9 @@ def _sensitivity(plan: Plan, cells: dict) -> list[str]:
     if not rows:
         return []
     footnote = [
-        "", "*Retrained: the zeroed or replayed cells evaluated another training of the same plan and seed (the "
-        "nominal cell's checkpoint was gone when they ran, as on a fresh machine), so they compare with the "
-        "nominal cell only as far as training reproduces.",
+        "", ("*Retrained: the zeroed or replayed cells evaluated another training of the same plan and seed (the "
+             "nominal cell's checkpoint was gone when they ran, as on a fresh machine), so they compare with the "
+             "nominal cell only as far as training reproduces."),
     ] if retrained else []  # fmt: skip
     return [
         "## Force sensitivity: the same evaluation with the force reading zeroed, or replaced by another episode's",
@@ -243,31 +241,6 @@ def _generalization(plan: Plan, cells: dict) -> list[str]:
         rates = " | ".join(rate(cells.get((t, fusion, c))) for t, c in columns)
         lines.append(f"| {policy_name(plan, fusion)} | {rates} |")
     return [*lines, ""]
-
-
-def curve_points(plan: Plan, cells: dict, task: str, policy: str) -> list[tuple[int, float, dict]]:
-    """A policy's learning curve on a task: (step, training wall minutes then, cell) for each evaluated
-    checkpoint, the last included; the wall time at a step is the training's, pro rata (a run's steps
-    cost alike), per run for pooled cells."""
-    steps = [*plan.eval.curve, plan.train.steps]
-    conditions = [f"{STEP_PREFIX}{step}" for step in plan.eval.curve] + [NOMINAL]
-    found = [(step, cells.get((task, policy, c))) for step, c in zip(steps, conditions)]
-    return [(step, c["train_wall_s"] / c.get("runs", 1) * step / plan.train.steps / 60, c) for step, c in found if c]
-
-
-def _curves(plan: Plan, cells: dict) -> list[str]:
-    """Success against training steps and wall time, for a plan with ``eval.curve``."""
-    if not plan.eval.curve:
-        return []
-    steps = [*plan.eval.curve, plan.train.steps]
-    lines = [f"## Learning curves: success of earlier checkpoints ({plan.eval.split} seeds)", "",
-             "| task | policy | " + " | ".join(f"step {s}" for s in steps) + " |", "|---|---|" + "---|" * len(steps)]  # fmt: skip
-    for task in plan.tasks:
-        for policy in plan.fusions:
-            points = {step: (minutes, c) for step, minutes, c in curve_points(plan, cells, task, policy)}
-            row = [f"{rate(points[s][1])} ({points[s][0]:.0f} min)" if s in points else "-" for s in steps]
-            lines.append(f"| `{task}` | {policy} | " + " | ".join(row) + " |")
-    return [*lines, "", "Minutes: the training's wall time up to the step (its whole time, pro rata by step).", ""]
 
 
 def _action_steps(plan: Plan, cells: dict) -> list[str]:
@@ -383,77 +356,6 @@ def _training_seeds(plan: Plan) -> str:
     if plan.train.seeds == 1:
         return ""
     return f"; each policy trained with seeds {plan.train.seed}-{plan.train.seed + plan.train.seeds - 1}"
-
-
-def plot(plan: Plan, cells: dict, folder: Path) -> list[Path]:
-    """success_rate.png (nominal and other conditions, with interval bars) and peak_force.png."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells) if not c.startswith((STEP_PREFIX, FAULT_PREFIX))))
-    groups = [(t, c) for t in plan.tasks for c in conditions if any((t, f, c) in cells for f in plan.fusions)]
-    if not groups:
-        return []
-    paths = []
-    for name, value, ylabel in (
-        ("success_rate.png", lambda c: 100 * c["success_rate"], "success (%)"),
-        ("peak_force.png", lambda c: c["mean_peak_force"], "mean peak force (N)"),
-    ):
-        fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(groups)), 3.5))
-        width = 0.8 / len(plan.fusions)
-        for i, fusion in enumerate(plan.fusions):
-            xs, ys, errors = [], [], [[], []]
-            for x, (task, condition) in enumerate(groups):
-                cell = cells.get((task, fusion, condition))
-                if cell is None:
-                    continue
-                xs.append(x + (i - (len(plan.fusions) - 1) / 2) * width)
-                ys.append(value(cell))
-                interval = (100 * cell["wilson95"][0], 100 * cell["wilson95"][1])
-                low, high = interval if name == "success_rate.png" else (ys[-1], ys[-1])
-                errors[0].append(max(0.0, ys[-1] - low))  # rounding can put a bound a hair past the rate
-                errors[1].append(max(0.0, high - ys[-1]))
-            if xs:  # one colour per fusion in every plot; unfinished fusions are left out of the legend
-                ax.bar(xs, ys, width, yerr=errors if name == "success_rate.png" else None, capsize=2, label=fusion,
-                       color=f"C{i}")  # fmt: skip
-        labels = [f"{t}\n{c}" for t, c in groups]
-        ax.set_xticks(range(len(groups)), labels, fontsize=7, rotation=30 if len(groups) > 6 else 0)
-        ax.set_ylabel(ylabel)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = folder / name
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append(path)
-    if plan.eval.curve:
-        paths.append(_plot_curves(plan, cells, folder / "learning_curve.png", plt))
-    return paths + robustness.plot(plan, cells, folder, plt)
-
-
-def _plot_curves(plan: Plan, cells: dict, path: Path, plt) -> Path:
-    """learning_curve.png: per task, success against training wall time, one line per policy."""
-    fig, axes = plt.subplots(1, len(plan.tasks), figsize=(4.5 * len(plan.tasks), 3.5), squeeze=False)
-    for ax, task in zip(axes[0], plan.tasks):
-        for i, policy in enumerate(plan.fusions):
-            points = curve_points(plan, cells, task, policy)
-            if not points:
-                continue
-            xs = [minutes for _, minutes, _ in points]
-            ys = [100 * c["success_rate"] for _, _, c in points]
-            low = [max(0.0, y - 100 * c["wilson95"][0]) for y, (_, _, c) in zip(ys, points)]
-            high = [max(0.0, 100 * c["wilson95"][1] - y) for y, (_, _, c) in zip(ys, points)]
-            ax.errorbar(xs, ys, yerr=[low, high], marker="o", capsize=2, label=policy, color=f"C{i}")
-        ax.set_title(task, fontsize=9)
-        ax.set_xlabel("training wall time (min)")
-        ax.set_ylabel(f"{plan.eval.split} success (%)")
-        ax.set_ylim(0, 100)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
 
 
 def stage_walls(stages: Path, cells: dict, earlier: dict[str, float]) -> dict[str, float]:

@@ -1,0 +1,64 @@
+"""Learning curves (``eval.curve``): the success of each run's earlier checkpoints against training steps
+and wall time, as a table of the report and ``learning_curve.png``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .cells import rate
+from .plan import NOMINAL, STEP_PREFIX, Plan
+
+Cells = dict[tuple[str, str, str], dict[str, Any]]
+
+
+def points(plan: Plan, cells: Cells, task: str, policy: str) -> list[tuple[int, float, dict]]:
+    """A policy's learning curve on a task: (step, training wall minutes then, cell) for each evaluated
+    checkpoint, the last included; the wall time at a step is the training's, pro rata (a run's steps
+    cost alike), per run for pooled cells."""
+    steps = [*plan.eval.curve, plan.train.steps]
+    conditions = [f"{STEP_PREFIX}{step}" for step in plan.eval.curve] + [NOMINAL]
+    found = [(step, cells.get((task, policy, c))) for step, c in zip(steps, conditions)]
+    return [(step, c["train_wall_s"] / c.get("runs", 1) * step / plan.train.steps / 60, c) for step, c in found if c]
+
+
+def render(plan: Plan, cells: Cells) -> list[str]:
+    """The report's table: success at every evaluated step, with the training minutes to it."""
+    if not plan.eval.curve:
+        return []
+    steps = [*plan.eval.curve, plan.train.steps]
+    lines = [f"## Learning curves: success of earlier checkpoints ({plan.eval.split} seeds)", "",
+             "| task | policy | " + " | ".join(f"step {s}" for s in steps) + " |", "|---|---|" + "---|" * len(steps)]  # fmt: skip
+    for task in plan.tasks:
+        for policy in plan.fusions:
+            found = {step: (minutes, c) for step, minutes, c in points(plan, cells, task, policy)}
+            row = [f"{rate(found[s][1])} ({found[s][0]:.0f} min)" if s in found else "-" for s in steps]
+            lines.append(f"| `{task}` | {policy} | " + " | ".join(row) + " |")
+    return [*lines, "", "Minutes: the training's wall time up to the step (its whole time, pro rata by step).", ""]
+
+
+def plot(plan: Plan, cells: Cells, folder: Path, plt) -> list[Path]:
+    """learning_curve.png: per task, success against training wall time, one line per policy."""
+    if not plan.eval.curve:
+        return []
+    fig, axes = plt.subplots(1, len(plan.tasks), figsize=(4.5 * len(plan.tasks), 3.5), squeeze=False)
+    for ax, task in zip(axes[0], plan.tasks):
+        for i, policy in enumerate(plan.fusions):
+            curve = points(plan, cells, task, policy)
+            if not curve:
+                continue
+            xs = [minutes for _, minutes, _ in curve]
+            ys = [100 * c["success_rate"] for _, _, c in curve]
+            low = [max(0.0, y - 100 * c["wilson95"][0]) for y, (_, _, c) in zip(ys, curve)]
+            high = [max(0.0, 100 * c["wilson95"][1] - y) for y, (_, _, c) in zip(ys, curve)]
+            ax.errorbar(xs, ys, yerr=[low, high], marker="o", capsize=2, label=policy, color=f"C{i}")
+        ax.set_title(task, fontsize=9)
+        ax.set_xlabel("training wall time (min)")
+        ax.set_ylabel(f"{plan.eval.split} success (%)")
+        ax.set_ylim(0, 100)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = folder / "learning_curve.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]

@@ -1,0 +1,58 @@
+"""The report's plots: success and peak force per task and condition as bars, one colour per policy, and
+the plots of the learning curves and of the robustness sweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from . import curves, robustness
+from .plan import FAULT_PREFIX, STEP_PREFIX, Plan
+
+Cells = dict[tuple[str, str, str], dict[str, Any]]
+
+
+def plot(plan: Plan, cells: Cells, folder: Path) -> list[Path]:
+    """success_rate.png (nominal and other conditions, with interval bars), peak_force.png, and the learning
+    curves' and the robustness sweep's plots if the plan has them."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells) if not c.startswith((STEP_PREFIX, FAULT_PREFIX))))
+    groups = [(t, c) for t in plan.tasks for c in conditions if any((t, f, c) in cells for f in plan.fusions)]
+    if not groups:
+        return []
+    paths = []
+    for name, value, ylabel in (
+        ("success_rate.png", lambda c: 100 * c["success_rate"], "success (%)"),
+        ("peak_force.png", lambda c: c["mean_peak_force"], "mean peak force (N)"),
+    ):
+        fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(groups)), 3.5))
+        width = 0.8 / len(plan.fusions)
+        for i, fusion in enumerate(plan.fusions):
+            xs, ys, errors = [], [], [[], []]
+            for x, (task, condition) in enumerate(groups):
+                cell = cells.get((task, fusion, condition))
+                if cell is None:
+                    continue
+                xs.append(x + (i - (len(plan.fusions) - 1) / 2) * width)
+                ys.append(value(cell))
+                interval = (100 * cell["wilson95"][0], 100 * cell["wilson95"][1])
+                low, high = interval if name == "success_rate.png" else (ys[-1], ys[-1])
+                errors[0].append(max(0.0, ys[-1] - low))  # rounding can put a bound a hair past the rate
+                errors[1].append(max(0.0, high - ys[-1]))
+            if xs:  # one colour per fusion in every plot; unfinished fusions are left out of the legend
+                ax.bar(xs, ys, width, yerr=errors if name == "success_rate.png" else None, capsize=2, label=fusion,
+                       color=f"C{i}")  # fmt: skip
+        labels = [f"{t}\n{c}" for t, c in groups]
+        ax.set_xticks(range(len(groups)), labels, fontsize=7, rotation=30 if len(groups) > 6 else 0)
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = folder / name
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths + curves.plot(plan, cells, folder, plt) + robustness.plot(plan, cells, folder, plt)
