@@ -88,9 +88,17 @@ def comparisons(
         both = [(cells.get((t, policy, NOMINAL)), cells.get((t, baseline, NOMINAL))) for t in plan.tasks]
         if len(plan.tasks) > 1 and all(x is not None and y is not None for x, y in both):
             found.append(compare(policy, baseline, POOLED, NOMINAL, [x for x, _ in both], [y for _, y in both]))
-    adjusted = iter(holm([c.p_value for c in found if c.primary]))
+    tested = [c.p_value for c in found if c.primary]
+    # A partial plan adjusts over its whole family, the tests still to come counted as p = 1: Holm's adjusted
+    # p rises with every p in the family, so these are upper bounds that can only fall as the tests land.
+    adjusted = iter(holm(tested + [1.0] * (primary_family(plan) - len(tested)))[: len(tested)])
     found = [replace(c, adjusted_p=next(adjusted)) if c.primary else c for c in found]
     return sorted(found, key=lambda c: not c.primary)
+
+
+def primary_family(plan: Plan) -> int:
+    """How many primary tests the finished plan makes: each ``primary`` pair on each task's nominal cells."""
+    return len(plan.primary) * len(plan.tasks)
 
 
 def compare_cells(cell: dict[str, Any], baseline: dict[str, Any], names: tuple[str, str]) -> Comparison:
@@ -124,9 +132,13 @@ def render(plan: Plan, cells: dict, references: dict | None = None) -> list[str]
     rows = comparisons(plan, cells, references)
     if not rows:
         return []
-    family = len([c for c in rows if c.primary])
+    tested, family = len([c for c in rows if c.primary]), primary_family(plan)
+    count = f"{family} test{'s' * (family != 1)}, Holm-adjusted p"
+    if tested < family:
+        count = (f"{tested} of {family} tests so far, Holm-adjusted over all {family} with those still to come "
+                 "counted as p = 1: upper bounds, which can only fall as they land")  # fmt: skip
     legend = (
-        f"Primary: the plan's `primary` pairs on each task's nominal cells ({family} test{'s' * (family != 1)}, Holm-adjusted p). "
+        f"Primary: the plan's `primary` pairs on each task's nominal cells ({count}). "
         "Every other row is exploratory (unadjusted p). Paired rows meet the same seeds: McNemar's exact test "
         "on the episodes only one policy succeeded in, and the exact interval of the difference given them; "
         "unpaired rows (cells without per-episode outcomes): Fisher's exact test, Newcombe's interval."

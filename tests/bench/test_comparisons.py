@@ -51,6 +51,22 @@ def test_shared_seeds_are_paired_and_the_primary_comparisons_are_holm_adjusted()
     assert ("state_concat", "none", "press_pump") in {(c.policy, c.baseline, c.task) for c in exploratory}
 
 
+def test_a_partial_plan_adjusts_over_its_whole_family_the_missing_tests_counted_as_one():
+    cells = table(
+        outcomes_cell("press_pump", "fvlmoe", {100, 101, 102, 103, 104, 105}),
+        outcomes_cell("press_pump", "none", {100, 106}),
+        outcomes_cell("press_pump", "state_concat", {100, 101, 102}),
+    )  # wipe_board not evaluated yet: 2 of the family's 4 tests
+    primary = [c for c in comparisons(PLAN, cells) if c.primary]
+    raw = [mcnemar_exact(5, 1), mcnemar_exact(3, 0)]
+    assert [c.p_value for c in primary] == raw
+    assert [c.adjusted_p for c in primary] == pytest.approx(holm([*raw, 1.0, 1.0])[:2])
+    assert [c.adjusted_p for c in primary] == pytest.approx([min(1.0, 4 * min(raw))] * 2)  # both capped by the first
+    assert "(2 of 4 tests so far, Holm-adjusted over all 4 with those still to come counted as p = 1" in "\n".join(
+        render(PLAN, cells)
+    )
+
+
 def test_cells_without_outcomes_are_compared_unpaired_and_marked_so():
     plan = parse_plan(
         'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\nprimary = [["fvlmoe", "none"]]\n'
