@@ -115,13 +115,16 @@ def build_stages(plan: Plan, layout: Layout, runner: ProcessRunner, device: str)
                 work = lambda t=task, r=run: _train(plan, layout, runner, device, t, r)
             stages.append(Stage(f"train/{task}/{run}", work, needs=needs))
             stages += [stage for stage in mine if stage.name.startswith(f"eval/{task}/{run}/")]
-    for task in plan.tasks:  # last: they need no recording or checkpoint, and take a minute each
+    # First: they need no recording or checkpoint and take a minute or less each, so every partial report
+    # of a long plan has its reference rows and the comparisons with the blind expert.
+    references = []
+    for task in plan.tasks:
         for expert in commands.REFERENCES:
             work = None
             if not layout.reference_result(task, expert).is_file():
                 work = lambda t=task, e=expert: _reference(plan, layout, runner, t, e)
-            stages.append(Stage(f"reference/{task}/{expert}", work))
-    return stages
+            references.append(Stage(f"reference/{task}/{expert}", work))
+    return references + stages
 
 
 def _finished(layout: Layout, stage: str) -> bool:

@@ -27,7 +27,7 @@ def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
     stages = build_stages(PLAN, layout, runner, "cpu")
     assert len(to_run(stages)) == 2 + 1 + 4 + len(PLAN.cells()) + 2 * 2  # two scripted experts a task
     names = [s.name for s in stages]
-    assert names[-4:] == [f"reference/{t}/{e}" for t in PLAN.tasks for e in ("expert", "blind_expert")]
+    assert names[:4] == [f"reference/{t}/{e}" for t in PLAN.tasks for e in ("expert", "blind_expert")]  # first
     for stage in stages:  # dependency order
         assert all(names.index(n) < names.index(stage.name) for n in stage.needs)
     # a policy's cells, nominal first, are preferred to the task's next training
