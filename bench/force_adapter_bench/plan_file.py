@@ -250,6 +250,8 @@ def _validate(plan: Plan) -> None:
             raise ValueError(
                 f"plan: primary comparison [{policy!r}, {baseline!r}] must name two of fusions {list(plan.fusions)}"
             )
+    if len(set(plan.primary)) < len(plan.primary):  # a repeated test would count twice in Holm's family
+        raise ValueError(f"plan: primary comparisons must not repeat, got {[list(pair) for pair in plan.primary]}")
     if len(set(plan.tasks)) < len(plan.tasks) or len(set(plan.fusions)) < len(plan.fusions):
         raise ValueError(f"plan: tasks {list(plan.tasks)} and fusions {list(plan.fusions)} must not repeat")
     positive = {
