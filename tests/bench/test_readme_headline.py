@@ -1,0 +1,59 @@
+"""The README's headline table says what the claims plan's committed cells hold: each run's successes, a
+run not yet evaluated marked so, and the pooled rate with its Wilson interval once all three have run."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from force_adapter_bench.stats import wilson_interval
+
+ROOT = Path(__file__).parents[2]
+CELLS = ROOT / "benchmarks" / "results" / "closed_loop" / "claims" / "cells"
+HEAD = "| `press_pump`, evaluation seeds 100000-100049 |"
+SEEDS = (1000, 1001, 1002)
+NOT_YET = ("training", "to train")
+
+
+def headline_rows() -> dict[str, list[str]]:
+    """Policy (the run named in the row's label) -> the row's columns."""
+    table = (ROOT / "README.md").read_text().split(HEAD, 1)[1].split("\n\n", 1)[0]
+    rows = {}
+    for line in table.splitlines()[2:]:
+        columns = [c.strip() for c in line.strip().strip("|").split("|")]
+        named = re.search(r"\(`(\w+)`", columns[0])
+        if named:
+            rows[named.group(1)] = columns
+    return rows
+
+
+def nominal_cell(policy: str, seed: int) -> dict | None:
+    run = policy if seed == SEEDS[0] else f"{policy}_seed{seed}"
+    path = CELLS / f"press_pump__{run}__nominal.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def test_the_headline_names_every_policy_of_the_claim():
+    assert set(headline_rows()) == {
+        "none_flow4", "state_concat_flow4_augmented", "fvlmoe_flow4_augmented", "fvlmoe_flow4_constant_force",
+        "none_flow4_wide",
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("policy", sorted(headline_rows()))
+def test_a_headline_row_gives_its_runs_cells(policy):
+    columns = headline_rows()[policy]
+    entries = columns[1].split(" / ")
+    assert len(entries) == len(SEEDS)
+    cells = [nominal_cell(policy, seed) for seed in SEEDS]
+    for seed, entry, cell in zip(SEEDS, entries, cells, strict=True):
+        if cell is None:
+            assert entry in NOT_YET, f"{policy} seed {seed}: no cell, but the README says {entry!r}"
+        else:
+            assert entry == str(cell["successes"]), f"{policy} seed {seed}: the cell has {cell['successes']}"
+    if any(cell is None for cell in cells):
+        assert columns[2] == ""
+        return
+    k, n = sum(c["successes"] for c in cells), sum(c["episodes"] for c in cells)
+    low, high = wilson_interval(k, n)
+    assert columns[2].strip("*") == f"{100 * k / n:.0f}% [{100 * low:.0f}-{100 * high:.0f}]"
