@@ -14,6 +14,9 @@ from typing import Any
 
 from .stats import wilson_interval
 
+# (task, run, condition) -> that cell's result: what a plan's results folder holds, as the report reads it.
+Cells = dict[tuple[str, str, str], dict[str, Any]]
+
 # Per-episode measures averaged over a cell's episodes (those a task reports; others are absent).
 TASK_MEASURES = ("insertion_depth_mm", "max_stroke_fraction", "wiped_fraction", "in_band_fraction")
 

@@ -4,12 +4,9 @@ and wall time, as a table of the report and ``learning_curve.png``."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
-from .cells import rate
+from .cells import Cells, rate
 from .plan import NOMINAL, STEP_PREFIX, Plan
-
-Cells = dict[tuple[str, str, str], dict[str, Any]]
 
 
 def points(plan: Plan, cells: Cells, task: str, policy: str) -> list[tuple[int, float, dict]]:

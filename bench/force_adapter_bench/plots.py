@@ -4,12 +4,10 @@ the plots of the learning curves and of the robustness sweep."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from . import curves, robustness
+from .cells import Cells
 from .plan import FAULT_PREFIX, STEP_PREFIX, Plan
-
-Cells = dict[tuple[str, str, str], dict[str, Any]]
 
 
 def plot(plan: Plan, cells: Cells, folder: Path) -> list[Path]:

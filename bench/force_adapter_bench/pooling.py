@@ -12,11 +12,9 @@ import math
 import statistics
 from typing import Any
 
-from .cells import TASK_MEASURES
+from .cells import TASK_MEASURES, Cells
 from .plan import Plan
 from .stats import wilson_interval
-
-Cells = dict[tuple[str, str, str], dict[str, Any]]
 
 
 def pool_runs(plan: Plan, cells: Cells) -> Cells:

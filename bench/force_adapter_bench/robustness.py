@@ -9,12 +9,10 @@ the same seeds (`comparisons.compare`: McNemar where both keep their outcomes).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
+from .cells import Cells
 from .comparisons import compare
 from .plan import NOMINAL, Plan
-
-Cells = dict[tuple[str, str, str], dict[str, Any]]
 
 
 def reference_policy(plan: Plan) -> str | None:
