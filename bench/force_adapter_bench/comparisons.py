@@ -66,11 +66,14 @@ def comparisons(
     plan: Plan, cells: dict[tuple[str, str, str], dict], references: dict | None = None
 ) -> list[Comparison]:
     """The primary comparisons (Holm-adjusted) first, then the exploratory ones, for the (pooled, `pooling`)
-    cells there are: each policy against each policy that gets no force information, and against the
-    blind scripted expert where ``references`` has it."""
+    cells there are: each policy against each policy that gets no force information (two such policies
+    once), and against the blind scripted expert where ``references`` has it."""
     pairs = list(plan.primary)
     for baseline in (f for f in plan.fusions if not plan.reads_force(f)):
-        pairs += [(f, baseline) for f in plan.fusions if f != baseline and (f, baseline) not in pairs]
+        # two policies without force information meet each other once, not both ways
+        pairs += [
+            (f, baseline) for f in plan.fusions if f != baseline and not {(f, baseline), (baseline, f)} & set(pairs)
+        ]
     if any(expert == BLIND_EXPERT for (_, expert, _) in references or {}):
         pairs += [(f, BLIND_EXPERT) for f in plan.fusions]
         repeat = plan.train.seeds > 1  # pooled cells pair with the expert's episodes, once per training seed

@@ -67,6 +67,16 @@ def test_a_partial_plan_adjusts_over_its_whole_family_the_missing_tests_counted_
     )
 
 
+def test_two_policies_without_force_information_are_compared_once():
+    plan = parse_plan(
+        'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "none_wide", "fvlmoe"]\n'
+        '[variants.none_wide]\nfusion = "none"\npolicy = { expert_mlp_dim = 256 }\n'
+    )
+    cells = table(*(outcomes_cell("press_pump", f, {100}) for f in ("none", "none_wide", "fvlmoe")))
+    pairs = [(c.policy, c.baseline) for c in comparisons(plan, cells)]
+    assert pairs == [("none_wide", "none"), ("fvlmoe", "none"), ("fvlmoe", "none_wide")]
+
+
 def test_cells_without_outcomes_are_compared_unpaired_and_marked_so():
     plan = parse_plan(
         'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\nprimary = [["fvlmoe", "none"]]\n'
