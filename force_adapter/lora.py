@@ -129,7 +129,9 @@ def load_lora(policy: nn.Module, directory: str | Path, *, is_trainable: bool = 
 def _check_same_adapter(directory: Path, config: ForceAdapterConfig) -> None:
     path = directory / ADAPTER_CONFIG_FILE
     if not path.is_file():
-        raise ValueError(f"LoRA checkpoint {directory} has no {ADAPTER_CONFIG_FILE}; save it with force_adapter.lora.save_lora")
+        raise ValueError(
+            f"LoRA checkpoint {directory} has no {ADAPTER_CONFIG_FILE}; save it with force_adapter.lora.save_lora"
+        )
     saved, given = ForceAdapterConfig.from_json(path.read_text()).to_dict(), config.to_dict()
     differ = {name: (saved[name], given[name]) for name in saved if saved[name] != given[name]}
     if differ:

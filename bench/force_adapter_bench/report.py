@@ -10,6 +10,7 @@ carry their tests (`comparisons`).
 from __future__ import annotations
 
 import json
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -173,7 +174,7 @@ def _ordering(plan: Plan, cells: dict) -> list[str]:
         order = sorted(plan.fusions, key=lambda f: -c[f]["success_rate"])
         separated = not intervals_overlap(tuple(c[method]["wilson95"]), tuple(c[baseline]["wilson95"]))
         ranking = f"{order[0]} ({100 * c[order[0]]['success_rate']:.0f}%)"
-        for better, fusion in zip(order, order[1:]):
+        for better, fusion in pairwise(order):
             tie = c[better]["successes"] == c[fusion]["successes"] and c[better]["episodes"] == c[fusion]["episodes"]
             ranking += f" {'=' if tie else '>'} {fusion} ({100 * c[fusion]['success_rate']:.0f}%)"
         overlap = "do not overlap" if separated else "overlap"

@@ -30,7 +30,6 @@ from functools import cached_property
 
 import numpy as np
 from lerobot.robots import Robot, RobotConfig
-
 from lerobot_robot_ft import ConfigError
 
 from .env import CAMERAS, ForceSimEnv

@@ -27,7 +27,7 @@ from force_adapter_lerobot.paligemma.backbone import TINY_SIZES as PALIGEMMA_TIN
 TOKENIZER_REPOS = {"google/paligemma-3b-pt-224": "paligemma", "HuggingFaceTB/SmolVLM2-500M-Video-Instruct": "smolvlm"}
 FPS, FRAMES, STATE_DIM, ACTION_DIM, IMAGE = 10, 12, 4, 4, 56
 TASK = "press the button until it clicks"
-WORDS = "press the button until it clicks insert plug into socket wipe board".split()
+WORDS = ["press", "the", "button", "until", "it", "clicks", "insert", "plug", "into", "socket", "wipe", "board"]
 
 
 def install_tokenizer() -> None:

@@ -60,12 +60,19 @@ def test_the_force_observation_can_be_zeroed_or_replaced_without_changing_the_ph
 
 @pytest.mark.parametrize(
     ("override", "message"),
-    [("ones", "force_override must be 'zero' or an existing .npy file"), ("bad_shape", r"must hold \[episodes, steps, 6\]")],
+    [
+        ("ones", "force_override must be 'zero' or an existing .npy file"),
+        ("bad_shape", r"must hold \[episodes, steps, 6\]"),
+    ],
 )
 def test_bad_force_overrides_are_refused(tmp_path, override, message):
     np.save(tmp_path / "bad_shape.npy", np.zeros((2, 3, 5)))
     with pytest.raises(ValueError, match=message):
-        ForceSimEnv("press_pump", cameras=(), force_override=str(tmp_path / f"{override}.npy") if override == "bad_shape" else override)
+        ForceSimEnv(
+            "press_pump",
+            cameras=(),
+            force_override=str(tmp_path / f"{override}.npy") if override == "bad_shape" else override,
+        )
 
 
 def test_the_lerobot_config_passes_the_evaluation_options_and_tasks_pickle():

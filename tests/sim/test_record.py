@@ -67,7 +67,9 @@ def test_a_recording_cut_short_by_the_attempt_cap_says_so_and_fails(tmp_path, mo
         return {**info, "is_success": seed == 0}
 
     monkeypatch.setattr(record_module, "run_episode", only_the_first_succeeds)
-    code = record_module.main(["--task", "press_pump", "--episodes", "2", "--root", str(tmp_path / "d"), "--image-size", "32"])
+    code = record_module.main(
+        ["--task", "press_pump", "--episodes", "2", "--root", str(tmp_path / "d"), "--image-size", "32"]
+    )
     assert code == 1
     assert "the expert succeeded in 1 of the 6 attempts allowed (3 x --episodes)" in capsys.readouterr().err
     assert LeRobotDataset("local/d", root=tmp_path / "d").meta.total_episodes == 1
@@ -77,7 +79,11 @@ def test_a_recording_cut_short_by_the_attempt_cap_says_so_and_fails(tmp_path, mo
 def test_the_image_size_is_checked_before_anything_is_written(tmp_path, capsys, size):
     code = record_module.main(["--task", "press_pump", "--episodes", "1", "--root", str(tmp_path / "d"),
                                "--image-size", str(size)])  # fmt: skip
-    assert code == 2 and f"--image-size must be an int >= 32 (the video encoder needs frames of at least 32 px), got {size}" in capsys.readouterr().err
+    assert (
+        code == 2
+        and f"--image-size must be an int >= 32 (the video encoder needs frames of at least 32 px), got {size}"
+        in capsys.readouterr().err
+    )
     assert not (tmp_path / "d").exists()
 
 

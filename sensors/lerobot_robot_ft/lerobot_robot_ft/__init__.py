@@ -10,7 +10,15 @@ LeRobot imports this package by itself (its name starts with ``lerobot_robot_``)
 from .config_with_ft_sensor import WithFTSensorConfig
 from .netft import NetFTConfig, NetFTSensor
 from .netft_emulator import NetFTEmulator
-from .sensor import AXES, ConfigError, ForceTorqueSensor, ForceTorqueSensorConfig, SensorError, StaleReading, WrenchReading
+from .sensor import (
+    AXES,
+    ConfigError,
+    ForceTorqueSensor,
+    ForceTorqueSensorConfig,
+    SensorError,
+    StaleReading,
+    WrenchReading,
+)
 from .with_ft_sensor import WithFTSensor
 
 __all__ = [

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 
 from lerobot.robots import RobotConfig
 
-
 from .sensor import ConfigError, ForceTorqueSensorConfig, check_positive_int
 
 

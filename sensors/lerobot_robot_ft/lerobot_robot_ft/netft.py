@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
 from . import rdt
 from .sensor import ConfigError, ForceTorqueSensor, ForceTorqueSensorConfig, SensorError, StaleReading, WrenchReading
 

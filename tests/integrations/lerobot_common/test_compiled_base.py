@@ -46,5 +46,5 @@ def test_a_compiled_base_is_compiled_force_aware_after_wrapping_and_its_own_afte
         chunks.append(policy.predict_action_chunk({**batch, "observation.force": force}))
     assert not torch.allclose(chunks[0], chunks[1])  # the adapter ran: the force moved the actions
     unwrap_policy(policy)
-    assert model.sample_actions.compiled_from.__func__ is getattr(type(model), "sample_actions")
+    assert model.sample_actions.compiled_from.__func__ is type(model).sample_actions
     assert not hasattr(model, "force_adapter")

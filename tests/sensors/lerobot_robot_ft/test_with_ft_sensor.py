@@ -152,7 +152,7 @@ def test_lerobot_record_records_the_wrench_and_split_force_moves_it_to_observati
 
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "home"))
     monkeypatch.setattr(fake_arm.FakeLeader, "actions_given", 0)
-    touching = lambda t: WRENCH + (CONTACT if fake_arm.FakeLeader.actions_given >= 5 else 0)  # noqa: E731
+    touching = lambda t: WRENCH + (CONTACT if fake_arm.FakeLeader.actions_given >= 5 else 0)
     with NetFTEmulator(wrench=touching) as device:
         # the emulator streams from a thread of this process, which the recording's own work can hold off
         # for longer than the default 50 ms (seen in a loaded CI run); staleness has its own tests above
