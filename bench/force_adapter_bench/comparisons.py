@@ -70,10 +70,9 @@ def comparisons(
     once), and against the blind scripted expert where ``references`` has it."""
     pairs = list(plan.primary)
     for baseline in (f for f in plan.fusions if not plan.reads_force(f)):
-        # two policies without force information meet each other once, not both ways
-        pairs += [
-            (f, baseline) for f in plan.fusions if f != baseline and not {(f, baseline), (baseline, f)} & set(pairs)
-        ]
+        for f in plan.fusions:  # two policies without force information meet once, not both ways
+            if f != baseline and (f, baseline) not in pairs and (baseline, f) not in pairs:
+                pairs.append((f, baseline))
     if any(expert == BLIND_EXPERT for (_, expert, _) in references or {}):
         pairs += [(f, BLIND_EXPERT) for f in plan.fusions]
         repeat = plan.train.seeds > 1  # pooled cells pair with the expert's episodes, once per training seed

@@ -1,17 +1,19 @@
 """The README's headline table says what the claims plan's committed cells hold: each run's successes, a
 run not yet evaluated marked so, and the pooled rate with its Wilson interval once all three have run."""
 
-import json
 import re
 from pathlib import Path
 
 import pytest
+from force_adapter_bench.plan import NOMINAL
+from force_adapter_bench.plan_file import load_plan
+from force_adapter_bench.report import load_cells
 from force_adapter_bench.stats import wilson_interval
 
 ROOT = Path(__file__).parents[2]
-CELLS = ROOT / "benchmarks" / "results" / "closed_loop" / "claims" / "cells"
+PLAN = load_plan("claims")
+CELLS = load_cells(ROOT / "benchmarks" / "results" / "closed_loop" / "claims")
 HEAD = "| `press_pump`, evaluation seeds 100000-100049 |"
-SEEDS = (1000, 1001, 1002)
 NOT_YET = ("training", "to train")
 
 
@@ -27,30 +29,22 @@ def headline_rows() -> dict[str, list[str]]:
     return rows
 
 
-def nominal_cell(policy: str, seed: int) -> dict | None:
-    run = policy if seed == SEEDS[0] else f"{policy}_seed{seed}"
-    path = CELLS / f"press_pump__{run}__nominal.json"
-    return json.loads(path.read_text()) if path.is_file() else None
-
-
 def test_the_headline_names_every_policy_of_the_claim():
-    assert set(headline_rows()) == {
-        "none_flow4", "state_concat_flow4_augmented", "fvlmoe_flow4_augmented", "fvlmoe_flow4_constant_force",
-        "none_flow4_wide",
-    }  # fmt: skip
+    assert set(headline_rows()) == set(PLAN.fusions)
 
 
 @pytest.mark.parametrize("policy", sorted(headline_rows()))
 def test_a_headline_row_gives_its_runs_cells(policy):
     columns = headline_rows()[policy]
     entries = columns[1].split(" / ")
-    assert len(entries) == len(SEEDS)
-    cells = [nominal_cell(policy, seed) for seed in SEEDS]
-    for seed, entry, cell in zip(SEEDS, entries, cells, strict=True):
+    runs = PLAN.runs_of(policy)
+    assert len(entries) == len(runs) == 3
+    cells = [CELLS.get(("press_pump", run, NOMINAL)) for run in runs]
+    for run, entry, cell in zip(runs, entries, cells, strict=True):
         if cell is None:
-            assert entry in NOT_YET, f"{policy} seed {seed}: no cell, but the README says {entry!r}"
+            assert entry in NOT_YET, f"{run}: no cell, but the README says {entry!r}"
         else:
-            assert entry == str(cell["successes"]), f"{policy} seed {seed}: the cell has {cell['successes']}"
+            assert entry == str(cell["successes"]), f"{run}: the cell has {cell['successes']}"
     if any(cell is None for cell in cells):
         assert columns[2] == ""
         return
