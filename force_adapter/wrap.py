@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-from typing import TypeVar
-
 from torch import nn
 
 from .config import ForceAdapterConfig
 from .hosts import PolicyHost, find_host
 
-P = TypeVar("P", bound=nn.Module)
 
-
-def wrap_policy(policy: P, config: ForceAdapterConfig | None = None) -> P:
+def wrap_policy[P: nn.Module](policy: P, config: ForceAdapterConfig | None = None) -> P:
     """Attach a force adapter to ``policy`` (in place) and return it.
 
     The policy keeps its class API; its host integration decides where the adapter's weights live
@@ -25,7 +21,7 @@ def wrap_policy(policy: P, config: ForceAdapterConfig | None = None) -> P:
     return attach_adapter(host, policy, config or ForceAdapterConfig())
 
 
-def attach_adapter(host: PolicyHost, policy: P, config: ForceAdapterConfig) -> P:
+def attach_adapter[P: nn.Module](host: PolicyHost, policy: P, config: ForceAdapterConfig) -> P:
     """Resolve ``config`` against ``policy``, build the adapter and let ``host`` attach it.
 
     The step `wrap_policy` takes after its checks; a host's own force-aware policy class calls it
@@ -42,7 +38,7 @@ def build_adapter(config: ForceAdapterConfig) -> nn.Module | None:
     return config.fusion_spec.build(config)
 
 
-def unwrap_policy(policy: P) -> P:
+def unwrap_policy[P: nn.Module](policy: P) -> P:
     """Remove the force adapter from ``policy`` (in place), restoring the original, and return it."""
     host = find_host(policy)
     if not host.is_wrapped(policy):

@@ -314,9 +314,8 @@ def file_sha256(path: Path) -> str:
 
 def _parameters(checkpoint: Path) -> int:
     with safe_open(checkpoint / "model.safetensors", "pt") as weights:
-        return sum(
-            int(np.prod(weights.get_slice(k).get_shape())) for k in weights.keys() if not k.startswith("training_rng.")
-        )
+        names = weights.keys()  # a safe_open handle has no `in` or iteration of its own
+        return sum(int(np.prod(weights.get_slice(k).get_shape())) for k in names if not k.startswith("training_rng."))
 
 
 def _evaluate(

@@ -36,7 +36,7 @@ import json
 import os
 import weakref
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import gymnasium as gym
 import mujoco
@@ -65,7 +65,7 @@ BLOW_UP_WARNINGS = (
 
 
 class ForceSimEnv(gym.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(
         self,

@@ -17,8 +17,9 @@ import argparse
 import shutil
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Self
 
 import numpy as np
 from lerobot_robot_ft.sensor import AXES
@@ -55,7 +56,7 @@ class _Interrupt:
     def __init__(self) -> None:
         self.requested = False
 
-    def __enter__(self) -> _Interrupt:
+    def __enter__(self) -> Self:
         self._previous = signal.signal(signal.SIGINT, self._handle)
         return self
 
@@ -111,23 +112,9 @@ def record(
         try:
             while dataset.meta.total_episodes < episodes and attempts < max_attempts and not interrupt.requested:
                 frames: list[dict] = []
-
-                def keep(observation: dict, action: np.ndarray) -> None:
-                    if interrupt.requested:
-                        raise _Stop
-                    if not np.isfinite(observation["force"]).all():
-                        raise ValueError(
-                            f"attempt {attempts} (seed {seed + attempts}) frame {len(frames)}: the force reading "
-                            f"{observation['force'].tolist()} is not finite; not recorded"
-                        )
-                    frames.append({
-                        **{f"observation.images.{c}": observation["pixels"][c] for c in CAMERAS},
-                        "observation.state": observation["agent_pos"],
-                        "observation.force": observation["force"],
-                        "action": np.asarray(action, np.float32),
-                        "task": env.task.instruction,
-                    })  # fmt: skip
-
+                keep = _frame_collector(
+                    frames, env.task.instruction, interrupt, f"attempt {attempts} (seed {seed + attempts})"
+                )
                 try:
                     info = run_episode(env, expert, seed + attempts, on_step=keep)
                 except _Stop:
@@ -159,6 +146,31 @@ def record(
     if kept == 0:
         raise NoEpisodeRecorded(f"no episode was recorded in {attempts} attempts; nothing was written to {root}")
     return dataset, attempts
+
+
+def _frame_collector(
+    frames: list[dict], instruction: str, interrupt: _Interrupt, attempt: str
+) -> Callable[[dict, np.ndarray], None]:
+    """The ``on_step`` callback that appends each step's frame to ``frames``: it stops the episode on
+    Ctrl-C and refuses a force reading that is not finite (``attempt`` names the episode in the error)."""
+
+    def keep(observation: dict, action: np.ndarray) -> None:
+        if interrupt.requested:
+            raise _Stop
+        if not np.isfinite(observation["force"]).all():
+            raise ValueError(
+                f"{attempt} frame {len(frames)}: the force reading {observation['force'].tolist()} is not finite; "
+                "not recorded"
+            )
+        frames.append({
+            **{f"observation.images.{c}": observation["pixels"][c] for c in CAMERAS},
+            "observation.state": observation["agent_pos"],
+            "observation.force": observation["force"],
+            "action": np.asarray(action, np.float32),
+            "task": instruction,
+        })  # fmt: skip
+
+    return keep
 
 
 class NoEpisodeRecorded(RuntimeError):

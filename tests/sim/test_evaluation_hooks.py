@@ -89,7 +89,7 @@ def test_the_lerobot_config_passes_the_evaluation_options_and_tasks_pickle():
 )  # fmt: skip
 def test_an_unknown_task_or_variant_lists_the_known_ones(settings, message):
     with pytest.raises(ValueError, match=message):
-        ForceSimEnvConfig(**settings).gym_id
+        _ = ForceSimEnvConfig(**settings).gym_id
 
 
 def test_vector_envs_report_success_as_bools_when_one_episode_ends_early():

@@ -14,6 +14,7 @@ import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import Self
 
 import numpy as np
 
@@ -55,7 +56,7 @@ class NetFTEmulator:
     def port(self) -> int:
         return self._socket.getsockname()[1]
 
-    def __enter__(self) -> NetFTEmulator:
+    def __enter__(self) -> Self:
         self._thread.start()
         return self
 

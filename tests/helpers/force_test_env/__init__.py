@@ -8,6 +8,7 @@ observations ``pixels/front`` (56 px), ``agent_pos`` (4) and ``force`` (6, reach
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -19,7 +20,7 @@ EPISODE_STEPS = 6
 
 
 class ForcePressEnv(gym.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, render_mode: str | None = "rgb_array") -> None:
         self.render_mode = render_mode
