@@ -1,5 +1,6 @@
-"""The README's headline table says what the claims plan's committed cells hold: each run's successes, a
-run not yet evaluated marked so, and the pooled rate with its Wilson interval once all three have run."""
+"""The README's headline tables, one a task of the claims plan, say what its committed cells hold: each
+run's successes, a run not yet evaluated marked so, and the pooled rate with its Wilson interval once all
+three have run."""
 
 import re
 from pathlib import Path
@@ -13,13 +14,13 @@ from force_adapter_bench.stats import wilson_interval
 ROOT = Path(__file__).parents[2]
 PLAN = load_plan("claims")
 CELLS = load_cells(ROOT / "benchmarks" / "results" / "closed_loop" / "claims")
-HEAD = "| `press_pump`, evaluation seeds 100000-100049 |"
 NOT_YET = ("training", "to train")
 
 
-def headline_rows() -> dict[str, list[str]]:
-    """Policy (the run named in the row's label) -> the row's columns."""
-    table = (ROOT / "README.md").read_text().split(HEAD, 1)[1].split("\n\n", 1)[0]
+def headline_rows(task: str) -> dict[str, list[str]]:
+    """Policy (the run named in the row's label) -> the row's columns, in `task`'s table."""
+    head = f"| `{task}`, evaluation seeds 100000-100049 |"
+    table = (ROOT / "README.md").read_text().split(head, 1)[1].split("\n\n", 1)[0]
     rows = {}
     for line in table.splitlines()[2:]:
         columns = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -29,17 +30,18 @@ def headline_rows() -> dict[str, list[str]]:
     return rows
 
 
-def test_the_headline_names_every_policy_of_the_claim():
-    assert set(headline_rows()) == set(PLAN.fusions)
+@pytest.mark.parametrize("task", PLAN.tasks)
+def test_each_task_has_a_headline_naming_every_policy_of_the_claim(task):
+    assert set(headline_rows(task)) == set(PLAN.fusions)
 
 
-@pytest.mark.parametrize("policy", sorted(headline_rows()))
-def test_a_headline_row_gives_its_runs_cells(policy):
-    columns = headline_rows()[policy]
+@pytest.mark.parametrize(("task", "policy"), [(task, policy) for task in PLAN.tasks for policy in PLAN.fusions])
+def test_a_headline_row_gives_its_runs_cells(task, policy):
+    columns = headline_rows(task)[policy]
     entries = columns[1].split(" / ")
     runs = PLAN.runs_of(policy)
     assert len(entries) == len(runs) == 3
-    cells = [CELLS.get(("press_pump", run, NOMINAL)) for run in runs]
+    cells = [CELLS.get((task, run, NOMINAL)) for run in runs]
     for run, entry, cell in zip(runs, entries, cells, strict=True):
         if cell is None:
             assert entry in NOT_YET, f"{run}: no cell, but the README says {entry!r}"
