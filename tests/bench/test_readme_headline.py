@@ -14,13 +14,15 @@ from force_adapter_bench.stats import wilson_interval
 ROOT = Path(__file__).parents[2]
 PLAN = load_plan("claims")
 CELLS = load_cells(ROOT / "benchmarks" / "results" / "closed_loop" / "claims")
+README = (ROOT / "README.md").read_text()
 NOT_YET = ("training", "to train")
 
 
 def headline_rows(task: str) -> dict[str, list[str]]:
     """Policy (the run named in the row's label) -> the row's columns, in `task`'s table."""
     head = f"| `{task}`, evaluation seeds 100000-100049 |"
-    table = (ROOT / "README.md").read_text().split(head, 1)[1].split("\n\n", 1)[0]
+    assert head in README, f"the README has no headline table starting {head!r}"
+    table = README.split(head, 1)[1].split("\n\n", 1)[0]
     rows = {}
     for line in table.splitlines()[2:]:
         columns = [c.strip() for c in line.strip().strip("|").split("|")]
