@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
-from force_adapter_bench.comparisons import comparisons
+from force_adapter_bench.comparisons import comparisons, primary_family
 from force_adapter_bench.plan import NOMINAL
 from force_adapter_bench.plan_file import load_plan
 from force_adapter_bench.pooling import pool_runs
@@ -19,9 +19,10 @@ CELLS = load_cells(ROOT / "benchmarks" / "results" / "closed_loop" / "claims")
 README = (ROOT / "README.md").read_text()
 NOT_YET = ("training", "to train")
 METHOD = PLAN.primary[0][0]
-# "+33 pts [+23, +40]; 60 vs 11 episodes only one succeeded in, McNemar p = 3e-9 (Holm ...: at most 2e-8)"
+# "+33 pts [+23, +40]; 60 vs 11 episodes only one succeeded in, McNemar p = 3e-9 (Holm ...: 2e-8)"; a Holm p
+# is "at most" while some of the plan's primary tests are still to come (they count as p = 1 until then).
 AGAINST = re.compile(
-    r"([+-]\d+) pts \[([+-]\d+), ([+-]\d+)\]; (\d+) vs (\d+)\b.*? p = ([\d.e-]+) \(Holm[^)]*at most ([\d.e-]+)\)"
+    r"([+-]\d+) pts \[([+-]\d+), ([+-]\d+)\]; (\d+) vs (\d+)\b.*? p = ([\d.e-]+) \(Holm[^)]*: (at most )?([\d.e-]+)\)"
 )
 
 
@@ -72,20 +73,22 @@ def rounded_as(value: float, written: str) -> float:
 
 @pytest.mark.parametrize("task", PLAN.tasks)
 def test_a_headline_rows_last_column_gives_the_methods_primary_comparison_with_it(task):
-    found = {c.baseline: c for c in comparisons(PLAN, pool_runs(PLAN, CELLS)) if c.primary and c.task == task}
+    primary = [c for c in comparisons(PLAN, pool_runs(PLAN, CELLS)) if c.primary]
+    found = {c.baseline: c for c in primary if c.task == task}
     for policy, columns in headline_rows(task).items():
         if policy == METHOD or policy not in found:
             assert columns[3] == "", f"{policy}: no comparison yet, but the README gives {columns[3]!r}"
             continue
         c = found[policy]
         written = AGAINST.fullmatch(columns[3])
-        assert written, (
-            f"{policy}: {columns[3]!r} is not 'difference pts [low, high]; a vs b, ... p = x (Holm ... at most y)'"
-        )
-        difference, low, high, only_method, only_policy, p, adjusted = written.groups()
+        assert written, f"{policy}: {columns[3]!r} is not 'difference pts [low, high]; a vs b, ... p = x (Holm ...: y)'"
+        difference, low, high, only_method, only_policy, p, bound, adjusted = written.groups()
         assert [int(difference), int(low), int(high)] == [round(100 * v) for v in (c.difference, *c.interval)], policy
         assert (int(only_method), int(only_policy)) == c.discordant, policy
         assert float(p) == rounded_as(c.p_value, p), f"{policy}: p = {c.p_value:.3g}, the README says {p}"
         assert float(adjusted) == rounded_as(c.adjusted_p, adjusted), (
             f"{policy}: Holm p = {c.adjusted_p:.3g}, the README says {adjusted}"
+        )
+        assert (bound is not None) == (len(primary) < primary_family(PLAN)), (
+            f"{policy}: 'at most' only while tests are to come"
         )
