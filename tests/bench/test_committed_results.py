@@ -51,6 +51,7 @@ def test_the_cells_of_borrowed_runs_are_their_sources_cells(plan, source, tasks,
     [
         "paper",
         "ablations",
+        "claims",
         "hosts_pi05",
         "hosts_smolvla",
         "paper_press_pump_fvlmoe",
