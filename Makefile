@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml integrations/lerobot_common/pyproject.toml integrations
 		$$python -m venv $(VENV); \
 	fi
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_common -e integrations/lerobot_pi0 -e integrations/lerobot_pi05 -e integrations/lerobot_smolvla -e sensors/lerobot_robot_ft -e sim -e bench
+	$(BIN)/python -m pip install --quiet -e ".[lerobot,test]" -e integrations/lerobot_common -e integrations/lerobot_pi0 -e integrations/lerobot_pi05 -e integrations/lerobot_smolvla -e sensors/lerobot_robot_ft -e sim -e "bench[ray]"
 	@touch $@
 
 test: $(STAMP)

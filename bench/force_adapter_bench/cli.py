@@ -23,17 +23,18 @@ from lerobot_env_forcesim.scene import WRIST_CAMERAS
 from lerobot_env_forcesim.tasks import TASKS
 
 from .cells import rate
-from .commands import Layout
+from .executors import Executor, LocalExecutor
+from .layout import Layout
 from .ownership import check_folders, check_foreign, claim_folders, exclusive_use
-from .pipeline import build_stages
 from .plan import EvalPlan, Plan
 from .plan_file import load_plan, shipped_plans
 from .pooling import pool_runs
+from .processes import ProcessRunner, StageFailed, Terminated, subprocess_env, terminations_interrupt
 from .report import load_cells, write_report
-from .scheduler import ProcessRunner, StageFailed, Terminated, run_stages, subprocess_env, terminations_interrupt
+from .stages import stage_graph
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="force-adapter-bench", description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
     for name, text in (("run", "run every unfinished stage, then write the report"),
@@ -44,7 +45,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         sub.add_argument("--output", type=Path, help="datasets, checkpoints, logs (default: outputs/bench/<plan>)")
         sub.add_argument("--results", type=Path, help="cell results, report, plots (default: <output>/results)")
         if name == "run":
-            sub.add_argument("--jobs", type=int, default=2, help="stages run at once, one thread each (default 2)")
+            sub.add_argument(
+                "--jobs",
+                type=int,
+                default=2,
+                help="stages run at once, one thread each (default 2; "
+                "with --executor ray and no --address: the CPUs of the Ray instance it starts)",
+            )
+            sub.add_argument(
+                "--executor",
+                choices=("local", "ray"),
+                default="local",
+                help="where the stages run: threads on this machine (default), or a Ray cluster",
+            )
+            sub.add_argument(
+                "--address",
+                help="with --executor ray: HOST:PORT of a running Ray cluster's head, "
+                "whose nodes all mount --output and --results (default: a Ray instance on this machine)",
+            )
             sub.add_argument("--device", default="cpu", help="torch device for training and evaluation (cpu, cuda)")
             sub.add_argument("--adopt", action="store_true",
                              help="run in --output/--results folders that hold files no run of the bench made "
@@ -64,7 +82,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     versus.add_argument("cell", type=Path, help="a cell's result (<results>/cells/<task>__<run>__<condition>.json)")
     versus.add_argument("baseline", type=Path, help="the cell it is compared with, of the same task")
     versus.add_argument("--json", action="store_true", help="print the comparison as JSON")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     if args.command == "router":
         return run_router(args)
     if args.command == "compare":
@@ -78,9 +100,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "--results the folder that holds its cells")  # fmt: skip
         if args.command == "run" and args.jobs < 1:
             raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+        if args.command == "run" and args.address is not None and args.executor != "ray":
+            raise ValueError("--address names a Ray cluster: use it with --executor ray")
         if args.command == "stages":  # a read-only query: it claims nothing
             check_folders(layout, plan)
-            for stage in build_stages(plan, layout, ProcessRunner(subprocess_env(threads=1)), "cpu"):
+            for stage in stage_graph(plan, layout, "cpu"):
                 print(f"{stage.name:50s} {'to run' if stage.has_work else 'done'}")
             return 0
         if not getattr(args, "adopt", False):  # before the lock file is made in a folder that is not ours
@@ -90,10 +114,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         with exclusive_use(layout.output) as lock:
             claim_folders(layout, plan, adopt=True)
             if args.command == "run":
-                runner = ProcessRunner(subprocess_env(threads=1), cwd=layout.output, keep_fds=(lock,))
-                stages = build_stages(plan, layout, runner, args.device)
+                stages = stage_graph(plan, layout, args.device)
                 with terminations_interrupt():
-                    run_stages(stages, args.jobs, runner)
+                    executor(args, layout, lock).run(stages, plan, layout)
             report = write_report(plan, layout.results, layout.output / "stages")
     except (OSError, ValueError, StageFailed) as error:
         print(f"force-adapter-bench: error: {error}", file=sys.stderr)
@@ -104,6 +127,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 128 + interrupt.signum if isinstance(interrupt, Terminated) else 130
     print_summary(plan, layout, report)
     return 0
+
+
+def executor(args: argparse.Namespace, layout: Layout, lock: int) -> Executor:
+    """The executor ``--executor`` names; the local one passes the folder lock to every subprocess."""
+    if args.executor == "local":
+        return LocalExecutor(args.jobs, ProcessRunner(subprocess_env(threads=1), cwd=layout.output, keep_fds=(lock,)))
+    try:
+        from .executors.ray import RayExecutor
+    except ImportError as error:
+        raise ValueError(f"--executor ray needs Ray ({error}): pip install 'force-adapter-bench[ray]'") from None
+    return RayExecutor(address=args.address, cpus=None if args.address else args.jobs, device=args.device)
 
 
 def run_router(args: argparse.Namespace) -> int:

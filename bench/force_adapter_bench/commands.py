@@ -1,103 +1,18 @@
-"""The command lines the benchmark runs, as a user would type them, and where each one writes.
-
-`Layout` names every path of a run: heavy outputs (datasets, checkpoints, lerobot-eval folders)
-under ``output``, the small per-cell result files (the ones to commit) under ``results``.
-"""
+"""The command lines the benchmark runs, as a user would type them, writing where `Layout` says."""
 
 from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_env_forcesim.tasks import TASKS
 
-from .plan import (
-    ACTIONS_PREFIX,
-    FAULT_PREFIX,
-    FORCE_REPLAY,
-    FORCE_ZERO,
-    NOISY_SENSOR,
-    STEP_PREFIX,
-    VARIANT_PREFIX,
-    Plan,
-)
+from .conditions import Condition
+from .layout import Layout
+from .plan import Plan
 
 BIN = Path(sys.executable).parent  # the console scripts of this environment
-
-
-def folder_name(name: str) -> str:
-    """A task, policy or condition name as a path component: an identifier, so that no path it makes
-    leaves the run's folders or names a parent (``""``, ``..``)."""
-    if not name.isidentifier():
-        raise ValueError(f"{name!r} cannot name a folder of the run: names must be identifiers (letters, digits, _)")
-    return name
-
-
-@dataclass(frozen=True)
-class Layout:
-    output: Path
-    results: Path
-
-    def dataset(self, task: str) -> Path:
-        return self.output / "data" / folder_name(task)
-
-    def decoded_dataset(self, task: str) -> Path:
-        """The task's recording with its camera videos decoded into images (``[record] decode``)."""
-        return self.output / "data" / f"{folder_name(task)}__images"
-
-    def windowed_dataset(self, task: str, name: str) -> Path:
-        """The task's dataset with the force windows the compared policy ``name`` trains on."""
-        return self.output / "data" / f"{folder_name(task)}__{folder_name(name)}"
-
-    def force_traces(self, task: str) -> Path:
-        return self.output / "data" / f"{task}_force_traces.npy"
-
-    @property
-    def tokenizer(self) -> Path:
-        return self.output / "tokenizer"
-
-    def train_dir(self, task: str, run: str) -> Path:
-        return self.output / "train" / folder_name(task) / folder_name(run)
-
-    def checkpoint(self, task: str, run: str) -> Path:
-        return self.train_dir(task, run) / "checkpoints" / "last" / "pretrained_model"
-
-    def checkpoint_at(self, task: str, run: str, step: int, steps: int) -> Path:
-        """The checkpoint a training of ``steps`` steps saved at ``step`` (LeRobot keeps every one)."""
-        from lerobot.common.train_utils import get_step_identifier
-
-        return self.train_dir(task, run) / "checkpoints" / get_step_identifier(step, steps) / "pretrained_model"
-
-    def dagger_dir(self, task: str, run: str) -> Path:
-        """A DAgger round's work on the episodes of trained run ``run``: its ``labels``, their dataset
-        (``labelled``) and that dataset merged with the recording (``aggregated``), which its variant trains on."""
-        return self.output / "dagger" / folder_name(task) / folder_name(run)
-
-    def eval_dir(self, task: str, run: str, condition: str) -> Path:
-        return self.output / "eval" / folder_name(task) / folder_name(run) / folder_name(condition)
-
-    def cell_result(self, task: str, run: str, condition: str) -> Path:
-        return self.results / "cells" / f"{folder_name(task)}__{folder_name(run)}__{folder_name(condition)}.json"
-
-    def reference_result(self, task: str, expert: str) -> Path:
-        """A scripted expert's result on the evaluation seeds (`REFERENCES`), beside the cells."""
-        return self.results / "references" / f"{folder_name(task)}__{folder_name(expert)}.json"
-
-    def reference_metrics(self, task: str, expert: str) -> Path:
-        return self.output / "references" / f"{folder_name(task)}__{folder_name(expert)}.jsonl"
-
-    def stage_record(self, stage: str) -> Path:
-        """The marker a finished stage leaves (its wall time), under ``output``."""
-        return self.output / "stages" / f"{stage.replace('/', '__')}.json"
-
-    def stage_started(self, stage: str) -> Path:
-        """The marker a stage leaves before it writes its folders: what it may delete when run again."""
-        return self.output / "stages" / f"{stage.replace('/', '__')}.started"
-
-    def log(self, stage: str) -> Path:
-        return self.output / "logs" / f"{stage.replace('/', '__')}.log"
 
 
 def record_argv(plan: Plan, layout: Layout, task: str) -> list[str]:
@@ -207,11 +122,10 @@ def resume_argv(plan: Plan, layout: Layout, task: str, run: str, checkpoint: Pat
     ]  # fmt: skip
 
 
-def evaluated_checkpoint(plan: Plan, layout: Layout, task: str, run: str, condition: str) -> Path:
+def evaluated_checkpoint(plan: Plan, layout: Layout, task: str, run: str, condition: Condition | str) -> Path:
     """The checkpoint a cell evaluates: the training's last, or an earlier step's for a learning curve."""
-    if condition.startswith(STEP_PREFIX):
-        return layout.checkpoint_at(task, run, int(condition.removeprefix(STEP_PREFIX)), plan.train.steps)
-    return layout.checkpoint(task, run)
+    step = Condition(condition).step
+    return layout.checkpoint(task, run) if step is None else layout.checkpoint_at(task, run, step, plan.train.steps)
 
 
 def _env(plan: Plan, task: str, metrics: Path) -> dict[str, object]:
@@ -222,24 +136,15 @@ def _env(plan: Plan, task: str, metrics: Path) -> dict[str, object]:
     return env
 
 
-def eval_argv(plan: Plan, layout: Layout, task: str, run: str, condition: str, device: str) -> list[str]:
+def eval_argv(plan: Plan, layout: Layout, task: str, run: str, condition: Condition | str, device: str) -> list[str]:
     """``lerobot-eval`` of one trained policy under one condition, with the env's metrics file."""
+    condition = Condition(condition)
     folder = layout.eval_dir(task, run, condition)
-    env = _env(plan, task, folder / "metrics.jsonl")
-    if condition == FORCE_ZERO:
-        env["force_override"] = "zero"
-    elif condition == FORCE_REPLAY:
-        env["force_override"] = layout.force_traces(task)
-    elif condition == NOISY_SENSOR:
-        env |= {f"sensor.{name}": value for name, value in plan.eval.noisy_sensor.items()}
-    elif condition.startswith(FAULT_PREFIX):
-        env |= {f"sensor.{name}": value for name, value in plan.eval.fault_conditions()[condition].items()}
-    elif condition.startswith(VARIANT_PREFIX):
-        env["variant"] = condition.removeprefix(VARIANT_PREFIX)
-    replanning = [f"--policy.n_action_steps={action_steps(condition)}"] if condition.startswith(ACTIONS_PREFIX) else []
+    env = _env(plan, task, folder / "metrics.jsonl") | condition.env_options(plan, layout, task)
+    policy = {"path": evaluated_checkpoint(plan, layout, task, run, condition), "device": device,
+              **condition.policy_options()}  # fmt: skip
     return [
-        str(BIN / "lerobot-eval"), f"--policy.path={evaluated_checkpoint(plan, layout, task, run, condition)}",
-        f"--policy.device={device}", *replanning,
+        str(BIN / "lerobot-eval"), *(f"--policy.{key}={value}" for key, value in policy.items()),
         *(f"--env.{key}={value}" for key, value in env.items()),
         f"--eval.n_episodes={plan.eval.episodes}", f"--eval.batch_size={plan.eval.batch_size}",
         "--eval.use_async_envs=false", f"--seed={plan.eval.first_seed}", f"--output_dir={folder / 'lerobot'}",
@@ -278,11 +183,6 @@ def merge_argv(plan: Plan, layout: Layout, task: str, run: str) -> list[str]:
         "--operation.type=merge", f"--operation.repo_ids=['local/forcesim_{task}', 'local/forcesim_{task}_labelled']",
         f"--operation.roots=[{', '.join(repr(str(root)) for root in roots)}]",
     ]  # fmt: skip
-
-
-def action_steps(condition: str) -> int:
-    """The actions executed per chunk of an ``actions_<k>`` condition."""
-    return int(condition.removeprefix(ACTIONS_PREFIX))
 
 
 def _flat(options: dict[str, object]) -> dict[str, object]:

@@ -15,7 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any
 
-from .plan import FAULT_PREFIX, NOMINAL, STEP_PREFIX, Plan
+from .conditions import NOMINAL, Condition
+from .plan import Plan
 from .pooling import as_runs
 from .stats import fisher_exact, holm, mcnemar_exact, paired_difference_interval, unpaired_difference_interval
 
@@ -77,7 +78,7 @@ def comparisons(
         pairs += [(f, BLIND_EXPERT) for f in plan.fusions]
         repeat = plan.train.seeds > 1  # pooled cells pair with the expert's episodes, once per training seed
         cells = {**cells, **{key: as_runs(plan, cell) if repeat else cell for key, cell in references.items()}}
-    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells) if not c.startswith((STEP_PREFIX, FAULT_PREFIX))))
+    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells) if Condition(c).spec.compared))
     conditions.sort(key=lambda c: c != NOMINAL)
     found: list[Comparison] = []
     for policy, baseline in pairs:
@@ -130,7 +131,9 @@ def check_cell(name: str, cell: Any) -> None:
     episodes = cell.get("per_episode")
     if episodes is None:
         return
-    if not isinstance(episodes, list) or not all(isinstance(e, dict) and {"seed", "success"} <= set(e) for e in episodes):
+    if not isinstance(episodes, list) or not all(
+        isinstance(e, dict) and {"seed", "success"} <= set(e) for e in episodes
+    ):
         raise ValueError(f"{name}: per_episode must be a list of {{seed, success, ...}} objects")
     seeds = [e["seed"] for e in episodes]
     won = sum(bool(e["success"]) for e in episodes)

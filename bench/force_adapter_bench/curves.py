@@ -6,7 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .cells import Cells, rate
-from .plan import NOMINAL, STEP_PREFIX, Plan
+from .conditions import NOMINAL, Condition
+from .plan import Plan
 
 
 def points(plan: Plan, cells: Cells, task: str, policy: str) -> list[tuple[int, float, dict]]:
@@ -14,7 +15,7 @@ def points(plan: Plan, cells: Cells, task: str, policy: str) -> list[tuple[int, 
     checkpoint, the last included; the wall time at a step is the training's, pro rata (a run's steps
     cost alike), per run for pooled cells."""
     steps = [*plan.eval.curve, plan.train.steps]
-    conditions = [f"{STEP_PREFIX}{step}" for step in plan.eval.curve] + [NOMINAL]
+    conditions = [Condition.of("step", str(step)) for step in plan.eval.curve] + [NOMINAL]
     found = [(step, cells.get((task, policy, c))) for step, c in zip(steps, conditions)]
     return [(step, c["train_wall_s"] / c.get("runs", 1) * step / plan.train.steps / 60, c) for step, c in found if c]
 

@@ -15,64 +15,27 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from . import commands
-from .commands import Layout
+from .layout import STAGES_FOLDER, Layout
 from .plan import Plan
 from .plan_file import parse_plan
+from .stages import StageId, definitions, finished, stage_graph
 
 PLAN_FILE = "plan.toml"
-STAGES_FOLDER = "stages"  # the stage markers (`Layout.stage_record`)
 LOCK_FILE = ".lock"
 DEFINITION_DEVICE = "cpu"  # where a stage runs does not change what it computes
 RESULT_FOLDERS = {LOCK_FILE, "cells", "references", "videos"}  # what a copy of a run's results holds
 
 
-def stage_definitions(plan: Plan, layout: Layout) -> dict[str, tuple[str, ...]]:
+def stage_definitions(plan: Plan, layout: Layout) -> dict[StageId, tuple[str, ...]]:
     """Every stage of ``plan`` -> the command lines that make its output, those of what it needs included."""
-    definitions = {f"record/{task}": (" ".join(commands.record_argv(plan, layout, task)),) for task in plan.tasks}
-    recordings = tuple(line for task in plan.tasks for line in definitions[f"record/{task}"])
-    definitions["tokenizer"] = (*recordings, " ".join(commands.tokenizer_argv(plan, layout)))
-    for task in plan.tasks:
-        source = definitions[f"record/{task}"]  # what makes the dataset the task's trainings read
-        if plan.record.decode:
-            definitions[f"decode/{task}"] = source = (*source, " ".join(commands.decode_argv(plan, layout, task)))
-        for name in sorted(plan.runs, key=lambda r: plan.dagger_base(r) is not None):  # after their base runs
-            needs = source + definitions["tokenizer"]
-            base = plan.dagger_base(name)
-            if base is not None:
-                round_ = (*definitions[f"train/{task}/{base}"], *(" ".join(argv) for argv in (
-                    commands.label_argv(plan, layout, task, base, DEFINITION_DEVICE),
-                    commands.labelled_dataset_argv(plan, layout, task, base),
-                    commands.merge_argv(plan, layout, task, base),
-                )))  # fmt: skip
-                definitions[f"dagger/{task}/{base}"] = round_
-                needs = round_ + definitions["tokenizer"]
-            elif plan.force_windows(name) != (1, 0):
-                policy = plan.policy_of(name)
-                windows = (*source, " ".join(commands.windows_argv(plan, layout, task, policy)))
-                definitions[f"windows/{task}/{policy}"] = windows
-                needs += windows
-            train = (*needs, " ".join(commands.train_argv(plan, layout, task, name, DEFINITION_DEVICE)))
-            definitions[f"train/{task}/{name}"] = train
-            for condition in plan.conditions(task, name):
-                line = " ".join(commands.eval_argv(plan, layout, task, name, condition, DEFINITION_DEVICE))
-                definitions[f"eval/{task}/{name}/{condition}"] = (*train, line)
-        for expert in commands.REFERENCES:
-            definitions[f"reference/{task}/{expert}"] = (" ".join(commands.reference_argv(plan, layout, task, expert)),)
-    return definitions
+    return definitions(stage_graph(plan, layout, DEFINITION_DEVICE))
 
 
-def is_done(layout: Layout, stage: str) -> bool:
+def is_done(layout: Layout, stage: StageId) -> bool:
     """Whether ``stage`` left results in the folders: its cell, its marker, or (a training) a checkpoint,
     which a resume continues under the settings it started with."""
-    kind, *parts = stage.split("/")
-    if kind == "eval":
-        return layout.cell_result(*parts).is_file()
-    if kind == "reference":
-        return layout.reference_result(*parts).is_file()
-    if kind == "train" and (layout.train_dir(*parts) / "checkpoints").is_dir():
-        return True
-    return layout.stage_record(stage).is_file()
+    return finished(layout, stage) or (stage.kind == "train" and (layout.train_dir(stage.task, stage.run) /
+                                                                  "checkpoints").is_dir())  # fmt: skip
 
 
 def check_folders(layout: Layout, plan: Plan) -> None:
@@ -100,7 +63,7 @@ def check_folders(layout: Layout, plan: Plan) -> None:
         if changed:
             raise ValueError(
                 f"{folder} holds finished stages that this plan changes or drops ({len(changed)}: "
-                f"{', '.join(changed[:4])}{', ...' if len(changed) > 4 else ''}), made under the plan in {stored}: "
+                f"{', '.join(map(str, changed[:4]))}{', ...' if len(changed) > 4 else ''}), made under the plan in {stored}: "
                 "run that plan, change only stages not yet run, or use another folder"
             )
 

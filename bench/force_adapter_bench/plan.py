@@ -23,21 +23,69 @@ compared policies, which the report shows beside the plan's (they change nothing
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
 from typing import Any
 
+from lerobot_env_forcesim.env import MAX_IMAGE_SIZE
+from lerobot_env_forcesim.scene import WRIST_CAMERAS
+from lerobot_env_forcesim.sensor import SensorModel
 from lerobot_env_forcesim.tasks import TASKS
+from lerobot_robot_ft import ConfigError as SensorConfigError
 
 from force_adapter.fusions import FUSIONS
 
-NOMINAL, FORCE_ZERO, FORCE_REPLAY, NOISY_SENSOR = "nominal", "force_zero", "force_replay", "noisy_sensor"
-VARIANT_PREFIX = "variant_"
+from .conditions import Condition, conditions_of
+
 VALIDATION, EVALUATION = "validation", "evaluation"
 RECORDING = "recording"  # the seeds a recording may use, beside the two splits
-STEP_PREFIX = "step_"  # step_<n>: the nominal condition evaluated with the checkpoint of training step n (eval.curve)
-FAULT_PREFIX = "fault_"  # fault_<name>_<severity>: the nominal scene under one sensor fault (eval.faults)
-ACTIONS_PREFIX = "actions_"  # actions_<k>: the nominal condition replanning after k actions (eval.action_steps)
 SEED_SUFFIX = "_seed"  # a run of a later training seed: <policy>_seed<seed>
+MAX_SEED = 2**32 - 1  # the largest seed numpy's and the simulator's generators take
+BENCH_FIELDS = ("type", "device", "tokenizer", "force_adapter", "force_adapter.fusion", "push_to_hub")  # it sets them
+
+# Each part of a plan checks its own values when it is made (``__post_init__``), the plan what its parts must
+# agree on, so that a mistake stops the run before hours of recording and training, not after. Every error is
+# a ValueError naming the plan's key, what it must be and what it was.
+
+
+def _positive(section: str, **values: int) -> None:
+    for name, value in values.items():
+        if value <= 0:
+            raise ValueError(f"plan: {section}.{name} must be > 0, got {value}")
+
+
+def _seeds_fit(name: str, seed: int, count: int) -> None:
+    """``count`` seeds from ``seed`` stay below 2**32 (numpy and torch take no larger seed)."""
+    if not 0 <= seed <= MAX_SEED + 1 - count:
+        raise ValueError(
+            f"plan: {name} must be in 0..{MAX_SEED + 1 - count} (its {count} seeds below 2**32), got {seed}"
+        )
+
+
+def _no_bench_fields(where: str, table: dict[str, Any]) -> None:
+    for key in BENCH_FIELDS:
+        if key in table:
+            raise ValueError(f"plan: {where} must not set {key!r}; the benchmark sets it")
+
+
+def _overlap(first: range, second: range) -> bool:
+    return first.start < second.stop and second.start < first.stop
+
+
+def _check_sensor(where: str, options: dict[str, Any]) -> None:
+    """Sensor options as lerobot-eval's ``--env.sensor.*`` build them, checked now rather than after the trainings."""
+    if not isinstance(options, dict):
+        raise ValueError(f"plan: {where} must be a dict, got {options!r}")
+    sensor_fields = {f.name for f in fields(SensorModel)}
+    for name, value in options.items():
+        if name not in sensor_fields:
+            raise ValueError(f"plan: {where} has unknown key {name!r}; SensorModel fields: {sorted(sensor_fields)}")
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"plan: {where}.{name} must be a float, got {value!r}")
+    try:
+        SensorModel(**options)
+    except (ValueError, SensorConfigError) as error:
+        raise ValueError(f"plan: {where}: {error}") from None
 
 
 @dataclass(frozen=True)
@@ -45,6 +93,15 @@ class RecordPlan:
     episodes: int = 50
     seed: int = 0  # attempt k uses seed + k, at most 3 x episodes attempts (forcesim-record's cap)
     decode: bool = False  # train on a copy with the videos decoded into images (same samples, faster loading)
+
+    def __post_init__(self) -> None:
+        _positive("record", episodes=self.episodes)
+        _seeds_fit("record.seed", self.seed, len(self.seeds))
+
+    @property
+    def seeds(self) -> range:
+        """The seeds recording may use: up to 3 x episodes attempts."""
+        return range(self.seed, self.seed + 3 * self.episodes)
 
 
 @dataclass(frozen=True)
@@ -56,6 +113,12 @@ class TrainPlan:
     seed: int = 1000
     seeds: int = 1  # training seeds per compared policy: seed, seed + 1, ...
     policy: dict[str, Any] = field(default_factory=dict)  # --policy.<name>=<value>
+
+    def __post_init__(self) -> None:
+        _positive("train", steps=self.steps, batch_size=self.batch_size, save_freq=self.save_freq,
+                  log_freq=self.log_freq, seeds=self.seeds)  # fmt: skip
+        _seeds_fit("train.seed", self.seed, self.seeds)
+        _no_bench_fields("[train.policy]", self.policy)
 
 
 @dataclass(frozen=True)
@@ -86,10 +149,40 @@ class EvalPlan:
     # a robustness sweep: fault name -> its severities, mildest first, each --env.sensor.<name>=<value> options
     faults: dict[str, list[dict[str, float]]] = field(default_factory=dict)
 
-    def fault_conditions(self) -> dict[str, dict[str, float]]:
-        """fault_<name>_<k> -> the sensor options of severity k (from 1) of each fault, in the plan's order."""
+    def __post_init__(self) -> None:
+        _positive("eval", episodes=self.episodes, batch_size=self.batch_size)
+        if self.split not in (VALIDATION, EVALUATION):
+            raise ValueError(f"plan: eval.split must be {VALIDATION!r} or {EVALUATION!r}, got {self.split!r}")
+        _seeds_fit("eval.seed", self.seed, self.episodes)
+        _seeds_fit("eval.validation_seed", self.validation_seed, self.episodes)
+        validated = range(self.validation_seed, self.validation_seed + self.episodes)
+        if self.split == VALIDATION and validated.stop > self.seed:
+            raise ValueError(
+                f"plan: validation seeds {validated.start}..{validated.stop - 1} must end before the evaluation seeds "
+                f"start (eval.seed = {self.seed}); move eval.validation_seed"
+            )
+        _check_sensor("eval.noisy_sensor", self.noisy_sensor)
+        for name, severities in self.faults.items():
+            if not name.isidentifier() or not isinstance(severities, list) or not severities:
+                raise ValueError(
+                    f"plan: eval.faults.{name} must be an identifier naming a list of severities (tables of sensor "
+                    f"options, mildest first), got {severities!r}"
+                )
+            for k, options in enumerate(severities, 1):
+                _check_sensor(f"eval.faults.{name}[{k}]", options)
+        for k in self.action_steps:
+            if not isinstance(k, int) or isinstance(k, bool) or k <= 0:
+                raise ValueError(f"plan: eval.action_steps must be counts of actions > 0, got {k!r}")
+        if len(set(self.action_steps)) < len(self.action_steps):
+            raise ValueError(f"plan: eval.action_steps must not repeat a count, got {self.action_steps}")
+        if len(set(self.curve)) < len(self.curve):
+            raise ValueError(f"plan: eval.curve must not repeat a step, got {self.curve}")
+
+    def fault_severities(self) -> dict[str, dict[str, float]]:
+        """<name>_<k> (a ``fault`` condition's argument) -> the sensor options of severity k (from 1) of each
+        fault, in the plan's order."""
         return {
-            f"{FAULT_PREFIX}{name}_{k}": options
+            f"{name}_{k}": options
             for name, severities in self.faults.items()
             for k, options in enumerate(severities, 1)
         }
@@ -118,6 +211,31 @@ class Variant:
     dagger_of: str = ""
 
 
+GPU_KINDS = ("train", "eval", "dagger")  # the stages that run a policy: on a GPU where --device is one
+
+
+@dataclass(frozen=True)
+class Resources:
+    """What one stage of a kind asks a cluster's scheduler for (``[resources.<kind>]``; the Ray executor).
+    Where a stage runs does not change what it computes, so these are no part of a stage's definition."""
+
+    cpus: float = 1.0
+    gpus: float = 0.0
+    memory_gb: float = 0.0  # 0: no reservation
+
+    def __post_init__(self) -> None:
+        for name in ("cpus", "gpus", "memory_gb"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"a finite number >= 0, got {value!r}", name)
+        if self.cpus == 0 and self.gpus == 0:
+            raise ValueError("a stage needs a CPU or a GPU: cpus and gpus are both 0", "cpus")
+
+    @property
+    def memory_bytes(self) -> int:
+        return int(self.memory_gb * 2**30)
+
+
 @dataclass(frozen=True)
 class Published:
     """Success rates a paper reports for compared policies of the plan, to show beside the plan's own."""
@@ -144,7 +262,124 @@ class Plan:
     # (policy, baseline) pairs the plan is run to test, on each task's nominal cells: the report's primary
     # comparisons, corrected for their number; every other comparison it shows is exploratory
     primary: tuple[tuple[str, str], ...] = field(default=(), compare=False, repr=False)
+    resources: dict[str, Resources] = field(default_factory=dict, compare=False, repr=False)  # stage kind -> ...
     source: str = field(default="", compare=False, repr=False)  # the TOML text
+
+    def __post_init__(self) -> None:
+        self._check_names()
+        self._check_comparisons()
+        if not 32 <= self.image_size <= MAX_IMAGE_SIZE:
+            raise ValueError(f"plan: image_size must be in 32..{MAX_IMAGE_SIZE} (the video encoder's minimum, the "
+                             f"simulator's offscreen maximum), got {self.image_size}")  # fmt: skip
+        if self.wrist_camera not in WRIST_CAMERAS:
+            raise ValueError(f"plan: wrist_camera must be one of {sorted(WRIST_CAMERAS)}, got {self.wrist_camera!r}")
+        for name, variant in self.variants.items():
+            _no_bench_fields(f"[variants.{name}.policy]", variant.policy)
+        self._check_seed_ranges()
+        for step in self.eval.curve:
+            if not isinstance(step, int) or isinstance(step, bool) or not 0 < step < self.train.steps or (
+                    step % self.train.save_freq):  # fmt: skip
+                raise ValueError(
+                    f"plan: eval.curve steps must be checkpoints before the last (multiples of train.save_freq = "
+                    f"{self.train.save_freq}, below train.steps = {self.train.steps}), got {step!r}"
+                )
+        self._check_dagger()
+        later = {run for policy in self.fusions for run in self.runs_of(policy)[1:]}
+        if later & set(self.fusions):
+            raise ValueError(
+                f"plan: compared policies {sorted(later & set(self.fusions))} have the name of another policy's run "
+                f"of a later training seed (<policy>{SEED_SUFFIX}<seed>); rename them"
+            )
+
+    def _check_names(self) -> None:
+        """Names that make folders are identifiers; tasks and fusions are known, present, and not repeated."""
+        for what, name in (("name", self.name), *(("variant", variant) for variant in self.variants)):
+            if not name.isidentifier():
+                raise ValueError(f"plan: {what} {name!r} must be an identifier (letters, digits, _): it names folders")
+        if not self.tasks:
+            raise ValueError("plan: tasks must name at least one task")
+        for key, tasks in (("tasks", self.tasks), ("vocabulary", self.vocabulary)):
+            for task in tasks:
+                if task not in TASKS:
+                    raise ValueError(f"plan: {key} names unknown task {task!r}; tasks: {sorted(TASKS)}")
+        if not self.fusions:
+            raise ValueError("plan: fusions must name at least one fusion")
+        for fusion in self.fusions:
+            if fusion not in FUSIONS and fusion not in self.variants:
+                raise ValueError(
+                    f"plan: unknown fusion {fusion!r}; fusions: {list(FUSIONS)}, variants: {sorted(self.variants)}"
+                )
+        if len(set(self.tasks)) < len(self.tasks) or len(set(self.fusions)) < len(self.fusions):
+            raise ValueError(f"plan: tasks {list(self.tasks)} and fusions {list(self.fusions)} must not repeat")
+
+    def _check_comparisons(self) -> None:
+        """The published rates and the primary comparisons name the plan's tasks and compared policies."""
+        for task, rates in (self.published.success if self.published else {}).items():
+            if task not in self.tasks:
+                raise ValueError(f"plan: published.success names task {task!r}, not one of tasks {list(self.tasks)}")
+            unknown = sorted(set(rates) - set(self.fusions))
+            if unknown:
+                raise ValueError(f"plan: published.success.{task} names {unknown}, not in fusions {list(self.fusions)}")
+        for policy, baseline in self.primary:
+            if policy == baseline or {policy, baseline} - set(self.fusions):
+                raise ValueError(
+                    f"plan: primary comparison [{policy!r}, {baseline!r}] must name two of fusions {list(self.fusions)}"
+                )
+        if len({frozenset(pair) for pair in self.primary}) < len(self.primary):  # reversed too: one test, twice
+            raise ValueError(f"plan: primary comparisons must not repeat, got {[list(pair) for pair in self.primary]}")
+
+    def seed_ranges(self) -> dict[str, range]:
+        """The episode seeds recording may use, validation's and evaluation's."""
+        validated = range(self.eval.validation_seed, self.eval.validation_seed + self.eval.episodes)
+        evaluated = range(self.eval.seed, self.eval.seed + self.eval.episodes)
+        return {RECORDING: self.record.seeds, VALIDATION: validated, EVALUATION: evaluated}
+
+    def _check_seed_ranges(self) -> None:
+        """The seeds the cells meet are disjoint from those recording may use (and validation seeds end before
+        the evaluation seeds start: `EvalPlan`)."""
+        recorded, seeds = self.record.seeds, self.seed_ranges()[self.eval.split]
+        key = "eval.validation_seed" if self.eval.split == VALIDATION else "eval.seed"
+        if _overlap(recorded, seeds):
+            raise ValueError(
+                f"plan: {self.eval.split} seeds {seeds.start}..{seeds.stop - 1} overlap the seeds recording may use "
+                f"({recorded.start}..{recorded.stop - 1}, up to 3 x record.episodes attempts); move {key}"
+            )
+
+    def _check_dagger(self) -> None:
+        """A DAgger variant's base is a compared policy (its runs are trained), reads no force windows (the
+        labelled episodes carry none), and its labelled seeds meet no recording, validation or evaluation."""
+        rounds = {name: v.dagger_of for name, v in self.variants.items() if v.dagger_of and name in self.fusions}
+        if not rounds:
+            return
+        for name, base in rounds.items():
+            if base not in self.fusions:
+                raise ValueError(
+                    f"plan: [variants.{name}] is a DAgger round of {base!r}, which is not one of fusions "
+                    f"{list(self.fusions)}: its runs must be trained to label their episodes"
+                )
+            if self.force_windows(base) != (1, 0):
+                raise ValueError(
+                    f"plan: [variants.{name}]: {base!r} trains on force windows {self.force_windows(base)}, which "
+                    "labelled episodes do not carry; a DAgger round needs a policy of single readings"
+                )
+        dagger = self.dagger
+        if dagger.episodes <= 0 or not 0 <= dagger.seed <= MAX_SEED + 1 - dagger.episodes:
+            raise ValueError(f"plan: dagger.episodes must be > 0 and its seeds in 0..{MAX_SEED}, got "
+                             f"{dagger.episodes} and dagger.seed = {dagger.seed}")  # fmt: skip
+        labelled = range(dagger.seed, dagger.seed + dagger.episodes)
+        for what, seeds in self.seed_ranges().items():
+            if _overlap(labelled, seeds):
+                raise ValueError(
+                    f"plan: the DAgger seeds {labelled.start}..{labelled.stop - 1} overlap the {what} seeds "
+                    f"{seeds.start}..{seeds.stop - 1}; move dagger.seed"
+                )
+
+    def resources_of(self, kind: str, device: str) -> Resources:
+        """What a stage of ``kind`` asks a cluster for: the plan's ``[resources.<kind>]``, else one CPU (and one
+        GPU for a stage that runs a policy, where ``device`` is a GPU)."""
+        if kind in self.resources:
+            return self.resources[kind]
+        return Resources(gpus=1.0 if device.startswith("cuda") and kind in GPU_KINDS else 0.0)
 
     @property
     def vocabulary_tasks(self) -> tuple[str, ...]:
@@ -214,20 +449,10 @@ class Plan:
         future = self.policy_fields(name).get("chunk_size", 50) if options.get("future_force_coef", 0) > 0 else 0
         return options.get("force_history", 1), future
 
-    def conditions(self, task: str, name: str) -> list[str]:
-        """The evaluation conditions of one trained policy (a compared policy or run)."""
-        conditions = [NOMINAL]
-        if self.eval.sensitivity and self.reads_force(name):
-            conditions += [FORCE_ZERO, FORCE_REPLAY]
-        if self.eval.generalization:
-            conditions += [VARIANT_PREFIX + v for v in TASKS[task].variants() if v != "default"]
-        if self.eval.noisy_sensor:
-            conditions.append(NOISY_SENSOR)
-        if self.reads_force(name):  # a policy that gets no force information meets the faults unchanged
-            conditions += list(self.eval.fault_conditions())
-        conditions += [f"{ACTIONS_PREFIX}{k}" for k in self.eval.action_steps]
-        return conditions + [f"{STEP_PREFIX}{step}" for step in self.eval.curve]
+    def conditions(self, task: str, name: str) -> list[Condition]:
+        """The evaluation conditions of one trained policy (a compared policy or run), nominal first."""
+        return conditions_of(self, task, name)
 
-    def cells(self) -> list[tuple[str, str, str]]:
+    def cells(self) -> list[tuple[str, str, Condition]]:
         """Every (task, run, condition) the plan evaluates."""
         return [(t, r, c) for t in self.tasks for r in self.runs for c in self.conditions(t, r)]

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from . import curves, robustness
 from .cells import Cells
-from .plan import FAULT_PREFIX, STEP_PREFIX, Plan
+from .conditions import Condition
+from .plan import Plan
 
 
 def plot(plan: Plan, cells: Cells, folder: Path) -> list[Path]:
@@ -18,7 +19,7 @@ def plot(plan: Plan, cells: Cells, folder: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells) if not c.startswith((STEP_PREFIX, FAULT_PREFIX))))
+    conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells) if Condition(c).spec.compared))
     groups = [(t, c) for t in plan.tasks for c in conditions if any((t, f, c) in cells for f in plan.fusions)]
     if not groups:
         return []

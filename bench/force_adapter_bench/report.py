@@ -19,10 +19,12 @@ from force_adapter.fusions import FUSIONS
 from . import curves, robustness
 from .cells import rate
 from .comparisons import render as render_comparisons
+from .conditions import FORCE_REPLAY, FORCE_ZERO, NOMINAL, Condition
 from .machine import describe
-from .plan import ACTIONS_PREFIX, FAULT_PREFIX, FORCE_REPLAY, FORCE_ZERO, NOMINAL, STEP_PREFIX, VALIDATION, Plan
+from .plan import VALIDATION, Plan
 from .plots import plot
 from .pooling import pool_runs, render_seeds
+from .stages import StageId
 from .stats import intervals_overlap, wilson_interval
 
 VARIANT_NAMES = {"fvlmoe_history": "FVLMoE + force history", "fvlmoe_future_force": "FVLMoE + future-force prediction"}
@@ -247,12 +249,11 @@ def _measures(plan: Plan, cells: dict) -> list[str]:
 
 
 def _generalization(plan: Plan, cells: dict) -> list[str]:
-    other, tabled = (NOMINAL, FORCE_ZERO, FORCE_REPLAY), (STEP_PREFIX, FAULT_PREFIX, ACTIONS_PREFIX)  # own tables
-    columns = sorted({(t, c) for (t, _, c) in cells if c not in other and not c.startswith(tabled)})
+    columns = sorted({(t, c) for (t, _, c) in cells if Condition(c).spec.table == "generalization"})
     columns = [(t, c) for t in plan.tasks for (tt, c) in columns if tt == t]
     if not columns:
         return []
-    head = ["policy", *(f"`{t}` {c.removeprefix('variant_')}" for t, c in columns)]
+    head = ["policy", *(f"`{t}` {Condition(c).arg or c}" for t, c in columns)]
     lines = ["## Generalization: policies trained on the default variant, evaluated on the others", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for fusion in plan.fusions:
@@ -274,7 +275,7 @@ def _action_steps(plan: Plan, cells: dict) -> list[str]:
     def condition(policy: str, k: int) -> str | None:
         if k == trained[policy]:
             return NOMINAL
-        return f"{ACTIONS_PREFIX}{k}" if k in plan.eval.action_steps else None
+        return Condition.of("actions", str(k)) if k in plan.eval.action_steps else None
 
     head = "| task | policy | " + " | ".join(f"k = {k}" for k in counts) + " |"
     lines = [f"## Actions executed per chunk: the same checkpoints replanning after k actions (trained with {named})",
@@ -335,7 +336,8 @@ def _setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, 
     lines += _dagger_rounds(plan, cells)
     kinds: dict[str, float] = {}
     for name, wall in walls.items():
-        kinds[name.split("/")[0]] = kinds.get(name.split("/")[0], 0.0) + wall
+        kind = StageId.parse(name).kind
+        kinds[kind] = kinds.get(kind, 0.0) + wall
     lines.append("- Wall time of the stages (summed over stages run in parallel): "
                  + ", ".join(f"{k} {v / 60:.1f} min" for k, v in kinds.items()))  # fmt: skip
     lines.append("- Machine: " + machines(cells, machine))
@@ -376,23 +378,26 @@ def _training_seeds(plan: Plan) -> str:
     return f"; each policy trained with seeds {plan.train.seed}-{plan.train.seed + plan.train.seeds - 1}"
 
 
+RECORDING_KINDS = ("record", "decode", "tokenizer")  # stages whose time only their markers (or a report) keep
+
+
 def stage_walls(stages: Path, cells: dict, earlier: dict[str, float]) -> dict[str, float]:
     """Wall seconds per stage: recordings, their decoding and the tokenizer from their markers under ``stages`` if this
     machine ran them, else as an earlier report of these results gave them (``earlier``); trainings and
     evaluations from the cells' result files (which are kept). A policy trained again for some of its
     cells counts both trainings."""
-    walls = {name: wall for name, wall in earlier.items() if name.startswith(("record/", "decode/", "tokenizer"))}
+    walls = {name: wall for name, wall in earlier.items() if StageId.parse(name).kind in RECORDING_KINDS}
     for marker in sorted(stages.glob("*.json")) if stages.is_dir() else []:
-        name = marker.name.removesuffix(".json").replace("__", "/")
-        if name.startswith(("record/", "decode/", "tokenizer")):
-            walls[name] = json.loads(marker.read_text())["wall_s"]
+        stage = StageId.parse(marker.stem.replace("__", "/"))
+        if stage.kind in RECORDING_KINDS:
+            walls[str(stage)] = json.loads(marker.read_text())["wall_s"]
     trainings: dict[str, dict[str | float, float]] = {}
     evals = {}
     for (task, fusion, condition), cell in sorted(cells.items()):
-        trainings.setdefault(f"train/{task}/{fusion}", {})[training_of(cell)] = cell["train_wall_s"]
+        trainings.setdefault(str(StageId("train", task, fusion)), {})[training_of(cell)] = cell["train_wall_s"]
         if "wall_s" in cell.get("dagger", {}):
-            walls[f"dagger/{task}/{cell['dagger']['labelled_run']}"] = cell["dagger"]["wall_s"]
-        evals[f"eval/{task}/{fusion}/{condition}"] = cell["eval_wall_s"]
+            walls[str(StageId("dagger", task, cell["dagger"]["labelled_run"]))] = cell["dagger"]["wall_s"]
+        evals[str(StageId("eval", task, fusion, condition))] = cell["eval_wall_s"]
     return dict(sorted(walls.items())) | {name: sum(runs.values()) for name, runs in trainings.items()} | evals
 
 

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from .cells import Cells
 from .comparisons import compare
-from .plan import NOMINAL, Plan
+from .conditions import NOMINAL, Condition
+from .plan import Plan
 
 
 def reference_policy(plan: Plan) -> str | None:
@@ -22,7 +23,7 @@ def reference_policy(plan: Plan) -> str | None:
 
 def severity_cells(plan: Plan, cells: Cells, task: str, policy: str, fault: str) -> list[dict | None]:
     """The policy's cells at severity 0 (nominal) to n of one fault."""
-    names = [c for c in plan.eval.fault_conditions() if c.rsplit("_", 1)[0] == f"fault_{fault}"]
+    names = [Condition.of("fault", f"{fault}_{k}") for k in range(1, len(plan.eval.faults[fault]) + 1)]
     return [cells.get((task, policy, NOMINAL)), *(cells.get((task, policy, c)) for c in names)]
 
 

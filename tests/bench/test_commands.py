@@ -4,7 +4,8 @@ import json
 from pathlib import Path
 
 import pytest
-from force_adapter_bench.commands import Layout, eval_argv, record_argv, resume_argv, train_argv, windows_argv
+from force_adapter_bench.commands import eval_argv, record_argv, resume_argv, train_argv, windows_argv
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.plan_file import parse_plan
 
 PLAN = parse_plan(

@@ -5,13 +5,13 @@ import json
 import pytest
 from bench_argv import option
 from bench_cells import cell
+from bench_stages import needs
 from force_adapter_bench import commands
-from force_adapter_bench.commands import Layout
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.ownership import stage_definitions
-from force_adapter_bench.pipeline import build_stages
 from force_adapter_bench.plan_file import load_plan, parse_plan
 from force_adapter_bench.report import render_markdown, stage_walls
-from force_adapter_bench.scheduler import ProcessRunner
+from force_adapter_bench.stages import stage_graph
 
 DAGGER = (
     'name = "d"\ntasks = ["press_pump"]\nfusions = ["none", "wide", "wide_dagger"]\n'
@@ -94,11 +94,11 @@ def mark(layout, stage, **details):
 def test_each_round_runs_after_its_base_training_and_before_its_own_training(tmp_path):
     plan = parse_plan(DAGGER)
     layout = Layout(tmp_path / "o", tmp_path / "r")
-    stages = {s.name: s for s in build_stages(plan, layout, ProcessRunner({}), "cpu")}
+    stages = {s.name: s for s in stage_graph(plan, layout, "cpu")}
     names = list(stages)
     for run, base in (("wide_dagger", "wide"), ("wide_dagger_seed1001", "wide_seed1001")):
-        assert stages[f"dagger/press_pump/{base}"].needs == (f"train/press_pump/{base}", "decode/press_pump")
-        assert stages[f"train/press_pump/{run}"].needs == (f"dagger/press_pump/{base}", "tokenizer")
+        assert needs(stages[f"dagger/press_pump/{base}"]) == (f"train/press_pump/{base}", "decode/press_pump")
+        assert needs(stages[f"train/press_pump/{run}"]) == (f"dagger/press_pump/{base}", "tokenizer")
         assert names.index(f"eval/press_pump/{base}/nominal") < names.index(f"dagger/press_pump/{base}")
         assert stages[f"dagger/press_pump/{base}"].has_work
 
@@ -110,25 +110,27 @@ def test_a_fresh_machine_trains_a_base_run_again_only_while_its_round_is_unfinis
     for task, run, condition in plan.cells():  # every cell but the DAgger runs' kept from another machine
         if not run.startswith("wide_dagger"):
             layout.cell_result(task, run, condition).write_text("{}")
-    to_run = [s.name for s in build_stages(plan, layout, ProcessRunner({}), "cpu") if s.has_work]
+    to_run = [s.name for s in stage_graph(plan, layout, "cpu") if s.has_work]
     assert {"train/press_pump/wide", "train/press_pump/wide_seed1001", "dagger/press_pump/wide"} <= set(to_run)
     assert not any(name.startswith(("train/press_pump/none", "eval/press_pump/wide/")) for name in to_run)
     mark(layout, "dagger/press_pump/wide", episodes=30)  # this round is done: its base is not needed again
-    stages = build_stages(plan, layout, ProcessRunner({}), "cpu")
+    stages = stage_graph(plan, layout, "cpu")
     to_run = [s.name for s in stages if s.has_work]
     assert "train/press_pump/wide" not in to_run and "dagger/press_pump/wide" not in to_run
     assert {"train/press_pump/wide_seed1001", "train/press_pump/wide_dagger", "decode/press_pump"} <= set(to_run)
-    assert {need for s in stages for need in s.needs} <= {s.name for s in stages}  # what the scheduler asks
-    assert {s.name: s for s in stages}["dagger/press_pump/wide"].needs == ("decode/press_pump",)
+    assert {str(need) for s in stages for need in s.needs} <= {s.name for s in stages}  # what the scheduler asks
+    # the finished round still names its base training, which has no work
+    assert needs({s.name: s for s in stages}["dagger/press_pump/wide"]) == (
+        "train/press_pump/wide",
+        "decode/press_pump",
+    )
 
 
 def test_a_round_is_defined_by_its_commands_and_its_base_training():
     plan, layout = parse_plan(DAGGER), Layout(commands.Path("/o"), commands.Path("/r"))
-    before = stage_definitions(plan, layout)
-    changed = {
-        stage for stage, definition in stage_definitions(parse_plan(DAGGER.replace("episodes = 30", "episodes = 40")),
-                                                          layout).items() if definition != before[stage]
-    }  # fmt: skip
+    before = {str(stage): lines for stage, lines in stage_definitions(plan, layout).items()}
+    after = stage_definitions(parse_plan(DAGGER.replace("episodes = 30", "episodes = 40")), layout)
+    changed = {str(stage) for stage, definition in after.items() if definition != before[str(stage)]}
     assert {s.split("/")[1] if s.startswith("dagger") else s.split("/")[2] for s in changed} == {
         "press_pump", "wide_dagger", "wide_dagger_seed1001"
     }  # fmt: skip

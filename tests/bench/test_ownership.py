@@ -7,10 +7,10 @@ import time
 from pathlib import Path
 
 import pytest
-from force_adapter_bench.commands import Layout
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.ownership import check_folders, claim_folders, exclusive_use, stage_definitions
 from force_adapter_bench.plan_file import parse_plan
-from force_adapter_bench.scheduler import ProcessRunner
+from force_adapter_bench.processes import ProcessRunner
 
 PLAN = parse_plan(
     'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
@@ -101,7 +101,7 @@ def test_a_started_training_counts_as_done_since_its_resume_keeps_its_first_sett
 def test_a_stage_is_defined_by_its_own_commands_and_those_of_what_it_needs():
     layout = Layout(Path("/o"), Path("/r"))
     before, after = stage_definitions(PLAN, layout), stage_definitions(edited("steps = 40", "steps = 80"), layout)
-    changed = {stage for stage in before if before[stage] != after[stage]}
+    changed = {str(stage) for stage in before if before[stage] != after[stage]}
     assert changed == {f"train/press_pump/{f}" for f in PLAN.fusions} | {
         f"eval/{t}/{f}/{c}" for t, f, c in PLAN.cells()
     }

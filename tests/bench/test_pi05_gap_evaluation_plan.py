@@ -3,8 +3,8 @@
 from pathlib import Path
 
 from force_adapter_bench import commands
-from force_adapter_bench.commands import Layout
-from force_adapter_bench.plan import NOMINAL
+from force_adapter_bench.conditions import NOMINAL
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.plan_file import load_plan
 
 LAYOUT = Layout(Path("/o"), Path("/r"))

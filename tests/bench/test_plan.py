@@ -3,16 +3,12 @@
 from pathlib import Path
 
 import pytest
-from force_adapter_bench.commands import Layout
+from force_adapter_bench.conditions import FORCE_REPLAY, FORCE_ZERO, NOISY_SENSOR, NOMINAL
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.ownership import stage_definitions
-from force_adapter_bench.plan import (
-    FORCE_REPLAY,
-    FORCE_ZERO,
-    FUSIONS,
-    NOISY_SENSOR,
-    NOMINAL,
-)
 from force_adapter_bench.plan_file import load_plan, parse_plan, shipped_plans
+
+from force_adapter.fusions import FUSIONS
 
 MINIMAL = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
 
@@ -97,7 +93,10 @@ def test_cells_cover_sensitivity_for_force_readers_and_every_variant_for_general
         (MINIMAL + "[eval]\nnoisy_sensor = {force_nois = 1.0}\n", "eval.noisy_sensor has unknown key 'force_nois'"),
         # values every stage checks only when it runs: refused before the first stage (issue 27, item 8)
         (MINIMAL + "[eval]\nnoisy_sensor = {force_noise = -0.5}\n", "SensorModel.force_noise must be >= 0, got -0.5"),
-        (MINIMAL + "[record]\nseed = -1\n", r"record.seed must be in 0..4294967146 \(its 150 seeds below 2\*\*32\), got -1"),
+        (
+            MINIMAL + "[record]\nseed = -1\n",
+            r"record.seed must be in 0..4294967146 \(its 150 seeds below 2\*\*32\), got -1",
+        ),
         (MINIMAL + "[train]\nseed = -3\n", r"train.seed must be in 0..4294967295 .*got -3"),
         (MINIMAL + "[eval]\nseed = -1000\n", r"eval.seed must be in 0..4294967246 .*got -1000"),
         # seeds numpy refuses: they failed after recording and training, and fixing them was refused then

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 from force_adapter_bench.comparisons import comparisons, primary_family
-from force_adapter_bench.plan import NOMINAL
+from force_adapter_bench.conditions import NOMINAL
 from force_adapter_bench.plan_file import load_plan
 from force_adapter_bench.pooling import pool_runs
 from force_adapter_bench.report import load_cells

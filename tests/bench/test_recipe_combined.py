@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 from force_adapter_bench import commands
-from force_adapter_bench.commands import Layout
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.plan_file import load_plan
 
 LAYOUT = Layout(Path("/o"), Path("/r"))

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from force_adapter_bench import commands
-from force_adapter_bench.commands import Layout
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.plan_file import load_plan
 from plan_tokenizer import plan_tokenizer_bytes
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from bench_cells import cell, write_cells
 from force_adapter_bench import commands
-from force_adapter_bench.commands import Layout
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.plan_file import load_plan, parse_plan
 from force_adapter_bench.report import write_report
 
@@ -80,5 +80,5 @@ def test_the_robustness_evaluation_plans_runs_are_the_robustness_plans_on_the_ev
     assert commands.record_argv(final, layout, "press_pump") == commands.record_argv(sweep, layout, "press_pump")
     assert final.eval.faults == sweep.eval.faults and final.eval.split == "evaluation"
     assert set(final.eval.seeds).isdisjoint(sweep.eval.seeds) and final.eval.seeds == load_plan("paper").eval.seeds
-    faults = list(sweep.eval.fault_conditions())
+    faults = [f"fault_{arg}" for arg in sweep.eval.fault_severities()]
     assert final.conditions("press_pump", "fvlmoe_augmented") == ["nominal", "noisy_sensor", *faults]

@@ -2,13 +2,13 @@
 
 import pytest
 from bench_argv import option
+from bench_stages import do, needs
 from force_adapter_bench import commands
-from force_adapter_bench.commands import Layout
+from force_adapter_bench.conditions import NOMINAL
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.ownership import stage_definitions
-from force_adapter_bench.pipeline import build_stages
-from force_adapter_bench.plan import NOMINAL
 from force_adapter_bench.plan_file import load_plan, parse_plan
-from force_adapter_bench.scheduler import ProcessRunner
+from force_adapter_bench.stages import stage_graph
 from plan_policy import plan_policy_parameters
 from plan_tokenizer import plan_tokenizer_bytes
 
@@ -49,17 +49,17 @@ def test_every_run_has_its_training_and_cells_and_a_policys_runs_share_one_windo
         SEEDED.replace('"fvlmoe"]', '"fvlmoe", "h"]')
         + '[variants.h]\nfusion = "fvlmoe"\nforce_adapter = {force_history = 2}\n'
     )
-    stages = build_stages(plan, Layout(tmp_path / "o", tmp_path / "r"), ProcessRunner({}), "cpu")
+    stages = stage_graph(plan, Layout(tmp_path / "o", tmp_path / "r"), "cpu")
     names = [s.name for s in stages]
     assert [n for n in names if n.startswith("train/")] == [f"train/press_pump/{r}" for r in plan.runs]
     assert names.count("windows/press_pump/h") == 1
     for run in plan.runs_of("h"):
         (stage,) = [s for s in stages if s.name == f"train/press_pump/{run}"]
-        assert "windows/press_pump/h" in stage.needs
+        assert "windows/press_pump/h" in needs(stage)
         argv = commands.train_argv(plan, Layout(tmp_path / "o", tmp_path / "r"), "press_pump", run, "cpu")
         assert option(argv, "dataset.root") == str(tmp_path / "o" / "data" / "press_pump__h")
     assert {f"eval/press_pump/{r}/nominal" for r in plan.runs} <= set(names)
-    assert set(stage_definitions(plan, LAYOUT)) >= {f"train/press_pump/{r}" for r in plan.runs}
+    assert set(map(str, stage_definitions(plan, LAYOUT))) >= {f"train/press_pump/{r}" for r in plan.runs}
 
 
 def test_a_policy_named_like_another_policys_run_is_refused():
@@ -128,10 +128,10 @@ def test_a_decoded_recording_is_a_stage_the_trainings_and_windows_read(tmp_path)
         + '[variants.h]\nfusion = "fvlmoe"\nforce_adapter = {force_history = 2}\n[record]\ndecode = true\n'
     )
     layout = Layout(tmp_path / "o", tmp_path / "r")
-    stages = {s.name: s for s in build_stages(plan, layout, ProcessRunner({}), "cpu")}
-    assert stages["decode/press_pump"].needs == ("record/press_pump",) and stages["decode/press_pump"].has_work
-    assert "decode/press_pump" in stages["train/press_pump/none"].needs
-    assert stages["windows/press_pump/h"].needs == ("decode/press_pump",)
+    stages = {s.name: s for s in stage_graph(plan, layout, "cpu")}
+    assert needs(stages["decode/press_pump"]) == ("record/press_pump",) and stages["decode/press_pump"].has_work
+    assert "decode/press_pump" in needs(stages["train/press_pump/none"])
+    assert needs(stages["windows/press_pump/h"]) == ("decode/press_pump",)
     decoded = str(layout.decoded_dataset("press_pump"))
     assert option(commands.train_argv(plan, layout, "press_pump", "none", "cpu"), "dataset.root") == decoded
     windows = commands.windows_argv(plan, layout, "press_pump", "h")
@@ -139,7 +139,7 @@ def test_a_decoded_recording_is_a_stage_the_trainings_and_windows_read(tmp_path)
     decode = commands.decode_argv(plan, layout, "press_pump")
     assert decode[decode.index("--input-root") + 1] == str(layout.dataset("press_pump"))
     plain = parse_plan(BASE)
-    assert "decode/press_pump" not in {s.name for s in build_stages(plain, layout, ProcessRunner({}), "cpu")}
+    assert "decode/press_pump" not in {s.name for s in stage_graph(plain, layout, "cpu")}
     assert option(commands.train_argv(plain, layout, "press_pump", "none", "cpu"), "dataset.root") == str(
         layout.dataset("press_pump")
     )
@@ -280,8 +280,6 @@ def test_a_variant_with_force_augmentation_trains_with_its_dotted_flags_and_is_c
 
 
 def test_a_decode_stage_runs_once_and_a_copy_left_whole_by_a_cut_off_run_is_kept(tmp_path):
-    from force_adapter_bench import pipeline
-
     plan = parse_plan(BASE + "[record]\ndecode = true\n")
     layout = Layout(tmp_path / "o", tmp_path / "r")
 
@@ -294,20 +292,19 @@ def test_a_decode_stage_runs_once_and_a_copy_left_whole_by_a_cut_off_run_is_kept
             layout.decoded_dataset("press_pump").mkdir(parents=True)
 
     runner = Runner()
-    pipeline._decode(plan, layout, runner, "press_pump")
+    do(plan, layout, runner, "decode/press_pump")
     assert runner.calls == [commands.decode_argv(plan, layout, "press_pump")]
     assert layout.stage_record("decode/press_pump").is_file()
-    stages = {s.name: s for s in build_stages(plan, layout, ProcessRunner({}), "cpu")}
+    stages = {s.name: s for s in stage_graph(plan, layout, "cpu")}
     assert not stages["decode/press_pump"].has_work  # finished: its marker
     layout.stage_record("decode/press_pump").unlink()  # cut off after the copy was moved into place
-    pipeline._decode(plan, layout, runner, "press_pump")
+    do(plan, layout, runner, "decode/press_pump")
     assert len(runner.calls) == 1 and layout.stage_record("decode/press_pump").is_file()
 
 
 def test_a_new_recording_drops_the_decoded_copy_of_the_one_before(tmp_path):
     import numpy as np
     import pandas as pd
-    from force_adapter_bench import pipeline
 
     plan = parse_plan(BASE + "[record]\nepisodes = 1\ndecode = true\n")
     layout = Layout(tmp_path / "o", tmp_path / "r")
@@ -322,5 +319,5 @@ def test_a_new_recording_drops_the_decoded_copy_of_the_one_before(tmp_path):
             frames = pd.DataFrame({"episode_index": [0], "observation.force": [np.zeros(6, np.float32)]})
             frames.to_parquet(layout.dataset("press_pump") / "data" / "chunk-000" / "file-000.parquet")
 
-    pipeline._record(plan, layout, OneEpisode(), "press_pump")
+    do(plan, layout, OneEpisode(), "record/press_pump")
     assert not stale.exists() and not layout.stage_record("decode/press_pump").exists()

@@ -1,119 +1,19 @@
-"""What a run does: only the stages unfinished cells need, in dependency order, each resumable."""
+"""What each stage's work does: resumable, never deleting what it did not make, leaving its marker or result."""
 
 import hashlib
 import json
 import os
-import threading
 import time
 
 import pytest
 import torch
-from force_adapter_bench.commands import Layout
-from force_adapter_bench.pipeline import begin_stage, build_stages, remove_stage_folder, write_force_traces
+from bench_stages import do, graph, to_run
+from force_adapter_bench.checkpoints import intact_checkpoint
+from force_adapter_bench.layout import Layout
 from force_adapter_bench.plan_file import parse_plan
-from force_adapter_bench.scheduler import ProcessRunner, Stage, StageFailed, run_stages
+from force_adapter_bench.processes import StageFailed
+from force_adapter_bench.work import begin_stage, remove_stage_folder, write_force_traces
 from safetensors.torch import save_file
-
-PLAN = parse_plan('name = "t"\ntasks = ["press_pump", "wipe_board"]\nfusions = ["none", "fvlmoe"]\n')
-
-
-def to_run(stages):
-    return [s.name for s in stages if s.has_work]
-
-
-def test_a_fresh_run_has_every_stage_and_finished_cells_drop_out(tmp_path):
-    layout = Layout(tmp_path / "o", tmp_path / "r")
-    runner = ProcessRunner({})
-    stages = build_stages(PLAN, layout, runner, "cpu")
-    assert len(to_run(stages)) == 2 + 1 + 4 + len(PLAN.cells()) + 2 * 2  # two scripted experts a task
-    names = [s.name for s in stages]
-    assert names[:4] == [f"reference/{t}/{e}" for t in PLAN.tasks for e in ("expert", "blind_expert")]  # first
-    for stage in stages:  # dependency order
-        assert all(names.index(n) < names.index(stage.name) for n in stage.needs)
-    # a policy's cells, nominal first, are preferred to the task's next training
-    assert names.index("eval/press_pump/none/nominal") < names.index("train/press_pump/fvlmoe")
-    assert names.index("eval/press_pump/fvlmoe/nominal") < names.index("eval/press_pump/fvlmoe/force_zero")
-    assert names.index("eval/press_pump/fvlmoe/force_replay") < names.index("train/wipe_board/none")
-    for condition in ("nominal", "force_zero", "force_replay"):
-        path = layout.cell_result("wipe_board", "fvlmoe", condition)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text("{}")
-    left = to_run(build_stages(PLAN, layout, runner, "cpu"))
-    assert "train/wipe_board/fvlmoe" not in left and "eval/wipe_board/fvlmoe/nominal" not in left
-    assert {"record/wipe_board", "tokenizer", "train/wipe_board/none"} <= set(left)
-
-
-def test_a_policys_cells_land_before_the_next_training_and_missing_nominal_cells_train_first(tmp_path):
-    plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["state_concat", "fvlmoe"]\n')
-    layout = Layout(tmp_path / "o", tmp_path / "r")
-    path = layout.cell_result("press_pump", "state_concat", "nominal")  # kept from an earlier machine
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("{}")
-    names = [s.name for s in build_stages(plan, layout, ProcessRunner({}), "cpu") if s.has_work]
-    assert "eval/press_pump/state_concat/nominal" not in names and "train/press_pump/state_concat" in names
-    # fvlmoe's training and all its cells go first: state_concat is retrained only for its other conditions
-    assert names.index("eval/press_pump/fvlmoe/force_replay") < names.index("train/press_pump/state_concat")
-    assert names.index("train/press_pump/state_concat") < names.index("eval/press_pump/state_concat/force_zero")
-
-
-def test_when_every_training_is_finished_only_evaluations_and_replay_recordings_run(tmp_path):
-    layout = Layout(tmp_path / "o", tmp_path / "r")
-    for task, fusion in [(t, f) for t in PLAN.tasks for f in PLAN.fusions]:
-        marker = layout.stage_record(f"train/{task}/{fusion}")
-        marker.parent.mkdir(parents=True, exist_ok=True)
-        marker.write_text(json.dumps({"wall_s": 1.0, "steps": 4000, "parameters": 5}))
-    left = to_run(build_stages(PLAN, layout, ProcessRunner({}), "cpu"))
-    assert not any(n.startswith(("train/", "tokenizer")) for n in left)
-    assert {"record/press_pump", "record/wipe_board"} <= set(left)  # the replayed force traces
-
-
-def test_a_variant_with_force_windows_trains_after_its_windows_stage(tmp_path):
-    plan = parse_plan(
-        'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "history"]\n'
-        '[variants.history]\nfusion = "fvlmoe"\nforce_adapter = {force_history = 3}\n'
-    )
-    stages = {s.name: s for s in build_stages(plan, Layout(tmp_path / "o", tmp_path / "r"), ProcessRunner({}), "cpu")}
-    assert (
-        stages["windows/press_pump/history"].needs == ("record/press_pump",)
-        and stages["windows/press_pump/history"].has_work
-    )
-    assert "windows/press_pump/history" in stages["train/press_pump/history"].needs
-    assert (
-        "windows/press_pump/none" not in stages
-        and "windows/press_pump/none" not in stages["train/press_pump/none"].needs
-    )
-
-
-def test_stages_run_after_what_they_need_and_at_most_jobs_at_once():
-    order, active, peak = [], [0], [0]
-    lock = threading.Lock()
-
-    def work(name):
-        def run():
-            with lock:
-                active[0] += 1
-                peak[0] = max(peak[0], active[0])
-            time.sleep(0.05)
-            with lock:
-                active[0] -= 1
-                order.append(name)
-
-        return run
-
-    stages = [Stage("a", work("a")), Stage("b", work("b")), Stage("c", work("c"), needs=("a", "b")),
-              Stage("d", work("d"), needs=("a",)), Stage("e", work("e"), needs=("c", "d"))]  # fmt: skip
-    walls = run_stages(stages, jobs=2, runner=ProcessRunner({}), progress=False)
-    assert peak[0] == 2 and order[-1] == "e" and order.index("c") > max(order.index("a"), order.index("b"))
-    assert set(walls) == set("abcde") and all(w >= 0.05 for w in walls.values())
-
-
-def test_a_failing_stage_stops_the_run_and_names_its_log(tmp_path):
-    runner = ProcessRunner({"PATH": "/usr/bin:/bin"})
-    ran = []
-    stages = [Stage("a", lambda: runner.run(["false"], tmp_path / "a.log")), Stage("b", lambda: ran.append(1), ("a",))]
-    with pytest.raises(StageFailed, match=f"false exited with 1; see {tmp_path / 'a.log'}"):
-        run_stages(stages, jobs=2, runner=runner, progress=False)
-    assert not ran and (tmp_path / "a.log").read_text().startswith("$ false")
 
 
 def test_force_traces_are_one_per_recorded_episode(tmp_path):
@@ -133,7 +33,6 @@ def test_a_recording_of_fewer_episodes_than_the_plans_is_never_marked_finished(t
     """Issue: an interrupted forcesim-record once exited 0 with 1 of 3 episodes, and the run trained on it."""
     import numpy as np
     import pandas as pd
-    from force_adapter_bench.pipeline import _record
 
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[record]\nepisodes = 3\n')
     layout = Layout(tmp_path / "out", tmp_path / "out" / "results")
@@ -145,7 +44,7 @@ def test_a_recording_of_fewer_episodes_than_the_plans_is_never_marked_finished(t
             frames.to_parquet(layout.dataset("press_pump") / "data" / "chunk-000" / "file-000.parquet")
 
     with pytest.raises(StageFailed, match="record/press_pump holds 1 episodes, not the plan's 3"):
-        _record(plan, layout, OneEpisode(), "press_pump")
+        do(plan, layout, OneEpisode(), "record/press_pump")
     assert not layout.stage_record("record/press_pump").exists()
 
 
@@ -182,9 +81,9 @@ def checkpoint(layout, step):
 
 
 def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_finished_one(tmp_path, monkeypatch):
-    from force_adapter_bench import pipeline
+    from force_adapter_bench import work
 
-    monkeypatch.setattr(pipeline, "_parameters", lambda checkpoint: 7)
+    monkeypatch.setattr(work, "parameter_count", lambda checkpoint: 7)
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 4\n')
     layout = Layout(tmp_path / "o", tmp_path / "r")
     marker = layout.stage_record("train/press_pump/none")
@@ -195,12 +94,12 @@ def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_fin
     partial.write_text(json.dumps({"wall_s": 500.0}))
     runner = FakeRunner(layout, reach=2)
     with pytest.raises(StageFailed, match="ended at step 2, not 4"):
-        pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+        do(plan, layout, runner, "train/press_pump/none")
     assert "--steps=4" in runner.argvs[0] and not marker.exists()
     assert json.loads(partial.read_text())["wall_s"] < 500  # the lost segment's time is not carried over
 
     runner = FakeRunner(layout, reach=4)
-    pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+    do(plan, layout, runner, "train/press_pump/none")
     resumed = layout.train_dir("press_pump", "none") / "checkpoints" / "000002" / "pretrained_model"
     assert runner.argvs[0][1:3] == [f"--config_path={resumed}/train_config.json", "--resume=true"]  # the last one
     done = json.loads(marker.read_text())
@@ -210,14 +109,14 @@ def test_a_training_starts_fresh_resumes_from_its_checkpoint_or_only_marks_a_fin
 
     marker.unlink()  # finished but cut off before the marker: nothing is run again
     runner = FakeRunner(layout, reach=None)
-    pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+    do(plan, layout, runner, "train/press_pump/none")
     assert runner.argvs == [] and marker.is_file()
 
 
 def test_a_training_segment_killed_outright_still_counts_until_its_log_was_last_written(tmp_path, monkeypatch):
-    from force_adapter_bench import pipeline
+    from force_adapter_bench import work
 
-    monkeypatch.setattr(pipeline, "_parameters", lambda checkpoint: 7)
+    monkeypatch.setattr(work, "parameter_count", lambda checkpoint: 7)
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 4\n')
     layout = Layout(tmp_path / "o", tmp_path / "r")
     checkpoint(layout, 2)  # the killed segment's last checkpoint, which the next one resumes
@@ -229,7 +128,7 @@ def test_a_training_segment_killed_outright_still_counts_until_its_log_was_last_
     layout.log(stage).parent.mkdir(parents=True, exist_ok=True)
     layout.log(stage).write_text("step:2\n")
     os.utime(layout.log(stage), (started + 600, started + 600))  # its last line, 600 s after the start
-    pipeline._train(plan, layout, FakeRunner(layout, reach=4), "cpu", "press_pump", "none")
+    do(plan, layout, FakeRunner(layout, reach=4), "train/press_pump/none")
     wall = json.loads(layout.stage_record(stage).read_text())["wall_s"]
     assert 650 <= wall < 660 and not partial.exists()
 
@@ -255,7 +154,6 @@ def test_no_stage_deletes_a_folder_that_is_not_its_own(tmp_path, name):
 def test_a_folder_no_run_of_the_bench_began_is_never_deleted(tmp_path):
     """A user's own dataset at ``<output>/data/press_pump`` (the name the robot steps produce), a training
     folder or an evaluation folder were deleted as if they were interrupted stages of the run."""
-    from force_adapter_bench import pipeline
 
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 4\n')
     layout = Layout(tmp_path / "o", tmp_path / "r")
@@ -265,15 +163,13 @@ def test_a_folder_no_run_of_the_bench_began_is_never_deleted(tmp_path):
         folder.mkdir(parents=True)
         (folder / "precious.parquet").write_bytes(b"data")
     runner = FakeRunner(layout, reach=None)
-    for work in (lambda: pipeline._record(plan, layout, runner, "press_pump"),
-                 lambda: pipeline._train(plan, layout, runner, "cpu", "press_pump", "none"),
-                 lambda: pipeline._evaluate(plan, layout, runner, "cpu", "press_pump", "none", "nominal")):  # fmt: skip
+    for stage in ("record/press_pump", "train/press_pump/none", "eval/press_pump/none/nominal"):
         with pytest.raises(StageFailed, match="no run of this bench began it .* may be your own data"):
-            work()
+            do(plan, layout, runner, stage)
     assert runner.argvs == [] and all((f / "precious.parquet").read_bytes() == b"data" for f in theirs)
     # a stage the bench began and was cut off: its folder is its own, removed and made again
     begin_stage(layout, "train/press_pump/none")
-    pipeline._train(plan, layout, FakeRunner(layout, reach=4), "cpu", "press_pump", "none")
+    do(plan, layout, FakeRunner(layout, reach=4), "train/press_pump/none")
     assert not (layout.train_dir("press_pump", "none") / "precious.parquet").exists()
 
 
@@ -284,9 +180,9 @@ def test_a_folder_no_run_of_the_bench_began_is_never_deleted(tmp_path):
 )  # fmt: skip
 def test_a_training_resumes_from_its_newest_intact_checkpoint(tmp_path, monkeypatch, damaged):
     """A session that ended while lerobot-train saved leaves a cut-off last checkpoint, which blocked every resume."""
-    from force_adapter_bench import pipeline
+    from force_adapter_bench import work
 
-    monkeypatch.setattr(pipeline, "_parameters", lambda checkpoint: 7)
+    monkeypatch.setattr(work, "parameter_count", lambda checkpoint: 7)
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[train]\nsteps = 6\n')
     layout = Layout(tmp_path / "o", tmp_path / "r")
     for step in (2, 4):
@@ -296,18 +192,13 @@ def test_a_training_resumes_from_its_newest_intact_checkpoint(tmp_path, monkeypa
     path = last / ("training_state" if in_state else "pretrained_model") / damaged
     path.write_bytes(b"")
     runner = FakeRunner(layout, reach=6)
-    pipeline._train(plan, layout, runner, "cpu", "press_pump", "none")
+    do(plan, layout, runner, "train/press_pump/none")
     assert runner.argvs[0][1] == f"--config_path={last.parent / '000002' / 'pretrained_model' / 'train_config.json'}"
     assert json.loads(layout.stage_record("train/press_pump/none").read_text())["steps"] == 6
-    assert (
-        pipeline.intact_checkpoint(layout.train_dir("press_pump", "none"))
-        == last.parent / "000006" / "pretrained_model"
-    )
+    assert intact_checkpoint(layout.train_dir("press_pump", "none")) == last.parent / "000006" / "pretrained_model"
 
 
 def test_a_reference_stage_keeps_the_experts_outcomes_on_the_evaluation_seeds(tmp_path):
-    from force_adapter_bench import pipeline
-
     plan = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none"]\n[eval]\nepisodes = 3\n')
     layout = Layout(tmp_path / "o", tmp_path / "r")
 
@@ -322,11 +213,12 @@ def test_a_reference_stage_keeps_the_experts_outcomes_on_the_evaluation_seeds(tm
     layout.reference_metrics("press_pump", "blind_expert").parent.mkdir(parents=True)
     layout.reference_metrics("press_pump", "blind_expert").write_text("an interrupted run's line\n")
     runner = ExpertRunner()
-    pipeline._reference(plan, layout, runner, "press_pump", "blind_expert")
-    assert runner.argv[1:] == ["--task", "press_pump", "--seed", "100000", "--episodes", "3", "--metrics-path",
+    do(plan, layout, runner, "reference/press_pump/blind_expert")
+    assert list(runner.argv[1:]) == ["--task", "press_pump", "--seed", "100000", "--episodes", "3", "--metrics-path",
                                str(layout.reference_metrics("press_pump", "blind_expert")), "--blind"]  # fmt: skip
     result = json.loads(layout.reference_result("press_pump", "blind_expert").read_text())
     assert result["successes"] == 2 and result["episodes"] == 3 and result["expert"] == "blind_expert"
     assert [e["success"] for e in result["per_episode"]] == [True, False, True] and result["max_peak_force"] == 11.0
-    stages = build_stages(plan, layout, ProcessRunner({}), "cpu")
-    assert [s.name for s in stages if s.name.startswith("reference/") and s.has_work] == ["reference/press_pump/expert"]
+    assert [name for name in to_run(graph(plan, layout).values()) if name.startswith("reference/")] == [
+        "reference/press_pump/expert"
+    ]
