@@ -8,6 +8,7 @@ from pathlib import Path
 from .cells import Cells, rate
 from .conditions import NOMINAL, Condition
 from .plan import Plan
+from .sections import Plots, ReportData, pyplot
 
 
 def points(plan: Plan, cells: Cells, task: str, policy: str) -> list[tuple[int, float, dict]]:
@@ -35,10 +36,12 @@ def render(plan: Plan, cells: Cells) -> list[str]:
     return [*lines, "", "Minutes: the training's wall time up to the step (its whole time, pro rata by step).", ""]
 
 
-def plot(plan: Plan, cells: Cells, folder: Path, plt) -> list[Path]:
+def plot(data: ReportData, folder: Path) -> Plots:
     """learning_curve.png: per task, success against training wall time, one line per policy."""
+    plan, cells = data.plan, data.cells
     if not plan.eval.curve:
         return []
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(plan.tasks), figsize=(4.5 * len(plan.tasks), 3.5), squeeze=False)
     for ax, task in zip(axes[0], plan.tasks):
         for i, policy in enumerate(plan.fusions):
@@ -59,4 +62,4 @@ def plot(plan: Plan, cells: Cells, folder: Path, plt) -> list[Path]:
     path = folder / "learning_curve.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    return [path]
+    return [("learning curves", path)]

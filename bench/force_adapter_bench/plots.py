@@ -1,32 +1,24 @@
-"""The report's plots: success and peak force per task and condition as bars, one colour per policy, and
-the plots of the learning curves and of the robustness sweep."""
+"""The report's bar plots: success and peak force per task and condition, one colour per policy."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from . import curves, robustness
-from .cells import Cells
 from .conditions import Condition
-from .plan import Plan
+from .sections import Plots, ReportData, pyplot
 
 
-def plot(plan: Plan, cells: Cells, folder: Path) -> list[Path]:
-    """success_rate.png (nominal and other conditions, with interval bars), peak_force.png, and the learning
-    curves' and the robustness sweep's plots if the plan has them."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def plot(data: ReportData, folder: Path) -> Plots:
+    """success_rate.png (nominal and other conditions, with interval bars) and peak_force.png."""
+    plan, cells, plt = data.plan, data.cells, pyplot()
     conditions = list(dict.fromkeys(c for (_, _, c) in sorted(cells) if Condition(c).spec.compared))
     groups = [(t, c) for t in plan.tasks for c in conditions if any((t, f, c) in cells for f in plan.fusions)]
     if not groups:
         return []
     paths = []
-    for name, value, ylabel in (
-        ("success_rate.png", lambda c: 100 * c["success_rate"], "success (%)"),
-        ("peak_force.png", lambda c: c["mean_peak_force"], "mean peak force (N)"),
+    for alt, name, value, ylabel in (
+        ("success", "success_rate.png", lambda c: 100 * c["success_rate"], "success (%)"),
+        ("peak force", "peak_force.png", lambda c: c["mean_peak_force"], "mean peak force (N)"),
     ):
         fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(groups)), 3.5))
         width = 0.8 / len(plan.fusions)
@@ -53,5 +45,5 @@ def plot(plan: Plan, cells: Cells, folder: Path) -> list[Path]:
         path = folder / name
         fig.savefig(path, dpi=120)
         plt.close(fig)
-        paths.append(path)
-    return paths + curves.plot(plan, cells, folder, plt) + robustness.plot(plan, cells, folder, plt)
+        paths.append((alt, path))
+    return paths

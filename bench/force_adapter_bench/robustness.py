@@ -14,6 +14,7 @@ from .cells import Cells
 from .comparisons import compare
 from .conditions import NOMINAL, Condition
 from .plan import Plan
+from .sections import Plots, ReportData, pyplot
 
 
 def reference_policy(plan: Plan) -> str | None:
@@ -57,12 +58,13 @@ def render(plan: Plan, cells: Cells) -> list[str]:
     return [*lines, ""]
 
 
-def plot(plan: Plan, cells: Cells, folder: Path, plt) -> list[Path]:
+def plot(data: ReportData, folder: Path) -> Plots:
     """robustness_<task>.png: per fault, success against severity, one line per force-reading policy, the
     reference policy's nominal rate as a dashed line."""
+    plan, cells = data.plan, data.cells
     if not plan.eval.faults:
         return []
-    reference, paths = reference_policy(plan), []
+    reference, paths, plt = reference_policy(plan), [], pyplot()
     for task in plan.tasks:
         fig, axes = plt.subplots(1, len(plan.eval.faults), figsize=(3.2 * len(plan.eval.faults), 3.2), squeeze=False)
         for ax, fault in zip(axes[0], plan.eval.faults):
@@ -89,5 +91,5 @@ def plot(plan: Plan, cells: Cells, folder: Path, plt) -> list[Path]:
         path = folder / f"robustness_{task}.png"
         fig.savefig(path, dpi=120)
         plt.close(fig)
-        paths.append(path)
+        paths.append((f"robustness {task}", path))
     return paths

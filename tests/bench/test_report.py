@@ -7,15 +7,10 @@ import pytest
 from bench_cells import cell
 from force_adapter_bench.cells import summarize_eval
 from force_adapter_bench.plan_file import parse_plan
-from force_adapter_bench.report import (
-    load_cells,
-    render_markdown,
-    sensitivity_verdict,
-    software,
-    stage_walls,
-    write_report,
-)
+from force_adapter_bench.report import load_cells, render_markdown, stage_walls, write_report
+from force_adapter_bench.setup_section import software
 from force_adapter_bench.stats import wilson_interval
+from force_adapter_bench.tables import sensitivity_verdict
 
 PLAN = parse_plan('name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n[eval]\nepisodes = 4\n')
 
