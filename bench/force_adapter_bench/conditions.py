@@ -33,6 +33,7 @@ class ConditionKind:
     # layout, task, arg) -> options
     policy: Callable[[str], Options] = lambda arg: {}  # --policy.<name> at evaluation
     step: Callable[[str], int | None] = lambda arg: None  # the evaluated checkpoint's step; None: the last
+    label: Callable[[str, str], str] = lambda name, arg: name  # (name, arg) -> its report column's label
     compared: bool = True  # its cells enter the paired comparisons and the success plots
     needs_recording: bool = False  # it replays the recorded force traces
     takes_arg: bool = False
@@ -84,6 +85,15 @@ def _sensor_fault(plan: Plan, layout: Layout, task: str, arg: str) -> Options:
     return _sensor(plan.eval.fault_severities()[arg])
 
 
+def _control_rates(plan: Plan, task: str, run: str) -> list[str]:
+    return [str(hz) for hz in plan.eval.control_rates]
+
+
+def _control_rate(plan: Plan, layout: Layout, task: str, arg: str) -> Options:
+    """The env's control rate: setpoints a second (the recordings' is the env's default, 20)."""
+    return {"fps": int(arg)}
+
+
 def _action_steps(plan: Plan, task: str, run: str) -> list[str]:
     return [str(k) for k in plan.eval.action_steps]
 
@@ -96,8 +106,11 @@ CONDITION_KINDS: dict[str, ConditionKind] = {  # in the order a run's conditions
     "nominal": ConditionKind(_always, "nominal"),
     "force_zero": ConditionKind(_sensitivity, "sensitivity", env=_zeroed_force),
     "force_replay": ConditionKind(_sensitivity, "sensitivity", env=_replayed_force, needs_recording=True),
-    "variant": ConditionKind(_variants, "generalization", env=_scene_variant, takes_arg=True),
+    "variant": ConditionKind(_variants, "generalization", env=_scene_variant, takes_arg=True,
+                             label=lambda name, arg: arg),
     "noisy_sensor": ConditionKind(_noisy_sensor, "generalization", env=_noisier_sensor),
+    "control_rate": ConditionKind(_control_rates, "generalization", env=_control_rate, takes_arg=True,
+                                  label=lambda name, arg: f"{arg} Hz"),
     "fault": ConditionKind(_faults, "robustness", env=_sensor_fault, compared=False, takes_arg=True),
     "actions": ConditionKind(_action_steps, "action_steps", policy=lambda arg: {"n_action_steps": int(arg)},
                              takes_arg=True),
@@ -131,6 +144,11 @@ class Condition(str):
 
     def policy_options(self) -> Options:
         return self.spec.policy(self.arg)
+
+    @property
+    def label(self) -> str:
+        """Its column's label in the report."""
+        return self.spec.label(str(self), self.arg)
 
     @property
     def step(self) -> int | None:

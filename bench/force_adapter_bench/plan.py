@@ -41,6 +41,7 @@ VALIDATION, EVALUATION = "validation", "evaluation"
 RECORDING = "recording"  # the seeds a recording may use, beside the two splits
 SEED_SUFFIX = "_seed"  # a run of a later training seed: <policy>_seed<seed>
 MAX_SEED = 2**32 - 1  # the largest seed numpy's and the simulator's generators take
+PHYSICS_HZ, RECORDED_HZ = 500, 20  # the simulator's physics rate; the control rate recordings are made at
 BENCH_FIELDS = ("type", "device", "tokenizer", "force_adapter", "force_adapter.fusion", "push_to_hub")  # it sets them
 
 # Each part of a plan checks its own values when it is made (``__post_init__``), the plan what its parts must
@@ -148,6 +149,8 @@ class EvalPlan:
     action_steps: list[int] = field(default_factory=list)
     # a robustness sweep: fault name -> its severities, mildest first, each --env.sensor.<name>=<value> options
     faults: dict[str, list[dict[str, float]]] = field(default_factory=dict)
+    # control rates (--env.fps) besides the recordings' 20 Hz, each also evaluated (a deployment's other rate)
+    control_rates: list[int] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         _positive("eval", episodes=self.episodes, batch_size=self.batch_size)
@@ -177,6 +180,12 @@ class EvalPlan:
             raise ValueError(f"plan: eval.action_steps must not repeat a count, got {self.action_steps}")
         if len(set(self.curve)) < len(self.curve):
             raise ValueError(f"plan: eval.curve must not repeat a step, got {self.curve}")
+        for hz in self.control_rates:
+            if isinstance(hz, bool) or not isinstance(hz, int) or hz <= 0 or PHYSICS_HZ % hz or hz == RECORDED_HZ:
+                raise ValueError(f"plan: eval.control_rates must be rates in Hz dividing the simulator's {PHYSICS_HZ} Hz "
+                                 f"physics, other than the recordings' {RECORDED_HZ}, got {hz!r}")  # fmt: skip
+        if len(set(self.control_rates)) < len(self.control_rates):
+            raise ValueError(f"plan: eval.control_rates must not repeat a rate, got {self.control_rates}")
 
     def fault_severities(self) -> dict[str, dict[str, float]]:
         """<name>_<k> (a ``fault`` condition's argument) -> the sensor options of severity k (from 1) of each

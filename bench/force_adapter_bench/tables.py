@@ -184,7 +184,7 @@ def generalization(plan: Plan, cells: dict) -> list[str]:
     columns = [(t, c) for t in plan.tasks for (tt, c) in columns if tt == t]
     if not columns:
         return []
-    head = ["policy", *(f"`{t}` {Condition(c).arg or c}" for t, c in columns)]
+    head = ["policy", *(f"`{t}` {Condition(c).label}" for t, c in columns)]
     lines = ["## Generalization: policies trained on the default variant, evaluated on the others", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for fusion in plan.fusions:
