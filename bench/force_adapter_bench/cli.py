@@ -102,6 +102,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
         if args.command == "run" and args.address is not None and args.executor != "ray":
             raise ValueError("--address names a Ray cluster: use it with --executor ray")
+        if args.command == "run" and plan.resources_of("train", args.device).gpus > 1 and args.device == "cpu":
+            raise ValueError(f"[resources.train] gpus = {plan.resources['train'].gpus:g} trains on several GPUs: "
+                             "run with --device cuda")  # fmt: skip
         if args.command == "stages":  # a read-only query: it claims nothing
             check_folders(layout, plan)
             for stage in stage_graph(plan, layout, "cpu"):

@@ -91,13 +91,23 @@ def _run_paths(plan: Plan, layout: Layout, task: str, run: str) -> dict[str, Pat
     }
 
 
+def _trainer(plan: Plan) -> list[str]:
+    """``lerobot-train``, or, for a plan whose trainings ask for several GPUs (``[resources.train] gpus``),
+    LeRobot's multi-GPU launch of it through ``accelerate`` (one process a GPU, each with the plan's batch)."""
+    gpus = plan.resources["train"].gpus if "train" in plan.resources else 0
+    if gpus <= 1:
+        return [str(BIN / "lerobot-train")]
+    return [str(BIN / "accelerate"), "launch", "--multi_gpu", f"--num_processes={int(gpus)}", "-m",
+            "lerobot.scripts.lerobot_train"]  # fmt: skip
+
+
 def train_argv(plan: Plan, layout: Layout, task: str, run: str, device: str) -> list[str]:
     """A fresh ``lerobot-train`` of one run (a compared policy and training seed) on one task's recorded
     dataset (with its windows)."""
     adapter = {f"force_adapter.{key}": value for key, value in _flat(plan.adapter_options(run)).items()}
     policy = {"type": plan.policy_type, **adapter, "device": device, "push_to_hub": "false", **plan.policy_fields(run)}
     return [
-        str(BIN / "lerobot-train"),
+        *_trainer(plan),
         *(f"--policy.{key}={_cli_value(value)}" for key, value in policy.items()),
         *(f"--{key}={path}" for key, path in _run_paths(plan, layout, task, run).items()),
         f"--dataset.repo_id=local/forcesim_{task}",
@@ -117,7 +127,7 @@ def resume_argv(plan: Plan, layout: Layout, task: str, run: str, checkpoint: Pat
     if "text_tokenizer_name" in saved:  # pi0's and pi05's mirror of the tokenizer (ForceConfigMixin)
         paths["policy.text_tokenizer_name"] = paths["policy.tokenizer"]
     return [
-        str(BIN / "lerobot-train"), f"--config_path={checkpoint / 'train_config.json'}", "--resume=true",
+        *_trainer(plan), f"--config_path={checkpoint / 'train_config.json'}", "--resume=true",
         *(f"--{key}={path}" for key, path in paths.items()),
     ]  # fmt: skip
 

@@ -226,19 +226,23 @@ GPU_KINDS = ("train", "eval", "dagger")  # the stages that run a policy: on a GP
 @dataclass(frozen=True)
 class Resources:
     """What one stage of a kind asks a cluster's scheduler for (``[resources.<kind>]``; the Ray executor).
-    Where a stage runs does not change what it computes, so these are no part of a stage's definition."""
+    Where a stage runs does not change what it computes, so these are no part of a stage's definition (but a
+    training on several GPUs is another command: `commands.train_argv`). An error's arguments are the
+    message and the key it is about."""
 
     cpus: float = 1.0
-    gpus: float = 0.0
+    gpus: float = 0.0  # a training above 1 runs LeRobot's multi-GPU launch (accelerate), one process a GPU
     memory_gb: float = 0.0  # 0: no reservation
 
     def __post_init__(self) -> None:
         for name in ("cpus", "gpus", "memory_gb"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"a finite number >= 0, got {value!r}", name)
+                raise ValueError(f"must be a finite number >= 0, got {value!r}", name)
         if self.cpus == 0 and self.gpus == 0:
-            raise ValueError("a stage needs a CPU or a GPU: cpus and gpus are both 0", "cpus")
+            raise ValueError("and gpus are both 0: a stage needs a CPU or a GPU", "cpus")
+        if self.gpus > 1 and self.gpus != int(self.gpus):
+            raise ValueError(f"must be a whole number above 1 (one process a GPU), got {self.gpus!r}", "gpus")
 
     @property
     def memory_bytes(self) -> int:

@@ -164,7 +164,7 @@ def _resources(data: Any) -> dict[str, Resources]:
             found[kind] = Resources(**table)
         except ValueError as error:
             message, key = error.args
-            raise ValueError(f"plan: resources.{kind}.{key} must be {message}") from None
+            raise ValueError(f"plan: resources.{kind}.{key} {message}") from None
     return found
 
 
