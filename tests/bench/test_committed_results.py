@@ -71,6 +71,7 @@ def test_the_cells_of_borrowed_runs_are_their_sources_cells(plan, source, tasks,
         "pi05_gap",
         "pi05_gap_evaluation",
         "demo",
+        "demo_policies",
     ],
 )
 def test_the_committed_reports_render_again_from_their_cells_unchanged(tmp_path, name):
