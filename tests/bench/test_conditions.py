@@ -34,14 +34,14 @@ def test_a_name_of_no_kind_is_refused_naming_the_kinds(name):
 
 def test_each_kind_adds_its_own_options_to_lerobot_eval():
     plan = parse_plan(BASE + "[eval]\naction_steps = [5]\ncurve = [500]\ncontrol_rates = [25]\n[train]\nsteps = 1000\n")
-    argv = lambda condition: commands.eval_argv(plan, LAYOUT, "press_pump", "fvlmoe", condition, "cpu")  # noqa: E731
+    argv = lambda condition: commands.eval_argv(plan, LAYOUT, "press_pump", "fvlmoe", condition, "cpu")
     assert option(argv("force_zero"), "env.force_override") == "zero"
     assert option(argv("force_replay"), "env.force_override") == str(LAYOUT.force_traces("press_pump"))
     assert option(argv("actions_5"), "policy.n_action_steps") == "5"
     assert option(argv("step_500"), "policy.path").endswith("checkpoints/000500/pretrained_model")
     assert option(argv("control_rate_25"), "env.fps") == "25"
     assert not any(arg.startswith("--env.fps") for arg in argv("nominal"))
-    assert list(CONDITION_KINDS)[0] == "nominal"
+    assert next(iter(CONDITION_KINDS)) == "nominal"
 
 
 def test_control_rates_are_evaluated_for_every_policy_and_shown_with_the_generalization_cells():

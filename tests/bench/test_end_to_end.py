@@ -17,22 +17,9 @@ from force_adapter_bench.layout import Layout
 from force_adapter_bench.ownership import claim_folders
 from force_adapter_bench.plan_file import load_plan
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from tiny_plan import TINY
+from tiny_plan import RECORDED, TINY, copy_finished
 
 BIN = Path(sys.executable).parent
-
-
-# The tiny run's recording and tokenizer, with their markers: what a plan on the same data need not run again.
-RECORDED = ("data/press_pump", "data/press_pump_force_traces.npy", "tokenizer", "stages/record__press_pump.json",
-            "stages/tokenizer.json")  # fmt: skip
-
-
-def copy_finished(source: Path, target: Path, paths) -> None:
-    """Copy a run's finished outputs (files or folders, relative to its output folder) into another's."""
-    for path in paths:
-        (target / path).parent.mkdir(parents=True, exist_ok=True)
-        copy = shutil.copytree if (source / path).is_dir() else shutil.copy2
-        copy(source / path, target / path)
 
 
 def bench(*args, cwd):

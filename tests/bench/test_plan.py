@@ -140,7 +140,7 @@ def test_bad_plans_are_refused_naming_the_field(text, message):
 def test_unknown_plan_names_list_the_shipped_ones(tmp_path):
     with pytest.raises(
         ValueError,
-        match=r"unknown plan 'nope'; shipped plans: \['ablations', 'claims', 'demo', 'hosts_pi05', 'hosts_smolvla', 'paper', 'paper_press_pump_fvlmoe', 'pi05_gap', 'pi05_gap_evaluation', 'press_pump_v1', 'recipe_camera', 'recipe_combined', 'recipe_dagger', 'recipe_data', 'recipe_evaluation', 'recipe_flow', 'recipe_image', 'recipe_replan', 'recipe_steps', 'recipe_width', 'robustness', 'robustness_evaluation'\]",
+        match=r"unknown plan 'nope'; shipped plans: \['ablations', 'claims', 'demo', 'demo_policies', 'hosts_pi05', 'hosts_smolvla', 'paper', 'paper_press_pump_fvlmoe', 'pi05_gap', 'pi05_gap_evaluation', 'press_pump_v1', 'recipe_camera', 'recipe_combined', 'recipe_dagger', 'recipe_data', 'recipe_evaluation', 'recipe_flow', 'recipe_image', 'recipe_replan', 'recipe_steps', 'recipe_width', 'robustness', 'robustness_evaluation'\]",
     ):
         load_plan("nope")
     with pytest.raises(FileNotFoundError, match="does not exist"):

@@ -1,5 +1,8 @@
 """The tiny plan the end-to-end tests run through the real CLIs: seconds a stage, on 32 px images."""
 
+import shutil
+from pathlib import Path
+
 TINY = """
 name = "tiny"
 tasks = ["press_pump"]
@@ -36,3 +39,16 @@ num_inference_steps = 2
 episodes = 2
 batch_size = 2
 """
+
+
+# The tiny run's recording and tokenizer, with their markers: what a plan on the same data need not run again.
+RECORDED = ("data/press_pump", "data/press_pump_force_traces.npy", "tokenizer", "stages/record__press_pump.json",
+            "stages/tokenizer.json")  # fmt: skip
+
+
+def copy_finished(source: Path, target: Path, paths) -> None:
+    """Copy a run's finished outputs (files or folders, relative to its output folder) into another's."""
+    for path in paths:
+        (target / path).parent.mkdir(parents=True, exist_ok=True)
+        copy = shutil.copytree if (source / path).is_dir() else shutil.copy2
+        copy(source / path, target / path)

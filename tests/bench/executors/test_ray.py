@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 from force_adapter_bench.checkpoints import intact_checkpoint
-from tiny_plan import TINY
+from tiny_plan import RECORDED, TINY, copy_finished
 
 BIN = Path(sys.executable).parent
 PLAN = TINY.replace("[eval]\n", "[eval]\nsensitivity = false\n")  # two trainings, their nominal cells
@@ -101,6 +101,8 @@ def test_a_plan_on_a_ray_cluster_survives_a_killed_worker_and_gives_the_local_ru
     address, env = cluster
     (tmp_path / "tiny.toml").write_text(PLAN)
     bench("run", "tiny.toml", "--output", "local", cwd=tmp_path)
+    # the recording, tokenizer and reference rows are the local run's: the cluster trains and evaluates
+    copy_finished(tmp_path / "local", tmp_path / "ray", (*RECORDED, "results/references"))
     run = subprocess.Popen([str(BIN / "force-adapter-bench"), "run", "tiny.toml", "--output", "ray", "--executor",
                             "ray", "--address", address], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)  # fmt: skip

@@ -89,8 +89,8 @@ def test_a_tokenizer_larger_than_the_models_vocabulary_is_refused_at_start_up_na
 
 
 def test_the_bench_builds_its_tokenizer_within_the_plans_vocab_size():
+    from force_adapter_bench.commands import tokenizer_argv
     from force_adapter_bench.layout import Layout
-from force_adapter_bench.commands import tokenizer_argv
     from force_adapter_bench.plan_file import load_plan
 
     argv = tokenizer_argv(load_plan("paper"), Layout(Path("/o"), Path("/r")))
