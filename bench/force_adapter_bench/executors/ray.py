@@ -32,6 +32,7 @@ from .base import Executor
 CONNECT_TIMEOUT_S = 5.0  # an address that does not answer in this time is refused at once
 INTERRUPT_TIMEOUT_S = 60.0  # how long interrupted stages get to stop before their workers are killed
 PROBE_FILE = ".ray-probe-"  # written by the driver in the output folder, read by every node
+PROBE_TIMEOUT_S = 120.0  # how long every node gets to answer whether it sees the folders
 
 
 def run_on_worker(plan: Plan, layout: Layout, stage: Stage, threads: int) -> float:
@@ -113,6 +114,8 @@ class RayExecutor(Executor):
     def interrupt(self, running: Sequence[Any]) -> None:
         import ray
 
+        if not running:
+            return
         for ref in running:
             ray.cancel(ref)
         _, left = ray.wait(list(running), num_returns=len(running), timeout=INTERRUPT_TIMEOUT_S)
@@ -154,7 +157,12 @@ def _check_shared_folders(layout: Layout) -> None:
         check = ray.remote(sees_folders)
         checks = [check.options(num_cpus=0, scheduling_strategy=NodeAffinitySchedulingStrategy(node, soft=False))
                   .remote([str(f) for f in folders], probe, expected) for node in nodes]  # fmt: skip
-        blind = {node: missing for node, missing in ray.get(checks) if missing}
+        try:
+            answers = ray.get(checks, timeout=PROBE_TIMEOUT_S)
+        except ray.exceptions.GetTimeoutError:
+            raise ValueError(f"not every node of the Ray cluster answered within {PROBE_TIMEOUT_S:.0f} s whether it "
+                             f"sees {layout.output}; check `ray status`") from None  # fmt: skip
+        blind = {node: missing for node, missing in answers if missing}
     finally:
         for folder in folders:
             (folder / probe).unlink()
