@@ -166,15 +166,13 @@ def _task_trainings(plan: Plan, layout: Layout, device: str, task: str) -> list[
 def _with_work(nodes: list[Node], layout: Layout) -> list[Stage]:
     """The stages, each with work if its output is missing and it is a cell or reference (what the run is
     for) or something with work needs it."""
-    wanted: set[StageId] = set()
+    needed: set[StageId] = set()
+    working: set[StageId] = set()
     for stage, needs, _ in reversed(nodes):  # dependants come after what they need
-        if finished(layout, stage):
-            continue
-        if stage in wanted or stage.kind in ("eval", "reference"):
-            wanted.add(stage)
-            wanted.update(needs)
-    return [Stage(stage, needs, tuple(map(tuple, argvs)), stage in wanted and not finished(layout, stage))
-            for stage, needs, argvs in nodes]  # fmt: skip
+        if (stage in needed or stage.kind in ("eval", "reference")) and not finished(layout, stage):
+            working.add(stage)
+            needed.update(needs)
+    return [Stage(stage, needs, tuple(map(tuple, argvs)), stage in working) for stage, needs, argvs in nodes]
 
 
 def definitions(stages: list[Stage]) -> dict[StageId, tuple[str, ...]]:

@@ -20,6 +20,7 @@ import numpy as np
 from . import commands
 from .cells import summarize_eval, summarize_metrics
 from .checkpoints import file_sha256, intact_checkpoint, parameter_count, trained_steps
+from .conditions import NOMINAL
 from .layout import Layout
 from .machine import describe, stack_versions
 from .plan import Plan
@@ -251,7 +252,7 @@ def _reference(context: StageContext, stage: Stage) -> None:
     start = time.perf_counter()
     _run_commands(context, stage)
     result = {
-        "task": task, "expert": expert, "condition": "nominal", "split": plan.eval.split,
+        "task": task, "expert": expert, "condition": NOMINAL, "split": plan.eval.split,
         **summarize_metrics(metrics, plan.eval.seeds),
         "eval_wall_s": time.perf_counter() - start, "machine": describe(threads=1),
     }  # fmt: skip
