@@ -26,6 +26,7 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/force-adapter-bench run demo
+	$(BIN)/force-adapter-bench video demo shipped_none shipped_fvlmoe
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/cost.py

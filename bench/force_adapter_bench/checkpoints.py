@@ -1,4 +1,5 @@
-"""What a lerobot-train folder holds: its newest intact checkpoint, a checkpoint's step, weights and digest."""
+"""What a lerobot-train folder holds: its newest intact checkpoint, a checkpoint's step, weights and digest;
+and what a checkpoint trained elsewhere (a plan's ``checkpoint`` variant) must show before it is evaluated."""
 
 from __future__ import annotations
 
@@ -52,3 +53,25 @@ def parameter_count(checkpoint: Path) -> int:
     with safe_open(checkpoint / "model.safetensors", "pt") as weights:
         names = weights.keys()  # a safe_open handle has no `in` or iteration of its own
         return sum(int(np.prod(weights.get_slice(k).get_shape())) for k in names if not k.startswith("training_rng."))
+
+
+def pretrained_record(folder: Path, sha256: str) -> dict:
+    """What the cells of a checkpoint trained elsewhere (a ``pretrained_model`` folder) say of its training,
+    after checking that its weights are the ones named (``sha256``): a damaged or replaced checkpoint is
+    refused, naming the file and both digests. Its steps and seed come from its ``train_config.json``."""
+    weights = folder / "model.safetensors"
+    if not weights.is_file():
+        where = f" (relative to {Path.cwd()})" if not folder.is_absolute() else ""
+        raise ValueError(
+            f"checkpoint {folder}{where} has no model.safetensors: is it a LeRobot pretrained_model folder?"
+        )
+    found = file_sha256(weights)
+    if found != sha256:
+        raise ValueError(f"{weights} has SHA-256 {found}, not the {sha256} the plan names: the file is damaged or "
+                         "another checkpoint's; restore it (git checkout, for a shipped policy) or name its digest")  # fmt: skip
+    trained = json.loads((folder / "train_config.json").read_text()) if (folder / "train_config.json").is_file() else {}
+    config = json.loads((folder / "config.json").read_text())
+    return {
+        "parameters": parameter_count(folder), "checkpoint_sha256": found, "steps": trained.get("steps"),
+        "seed": trained.get("seed"), "type": config.get("type"), "fusion": config.get("force_adapter", {}).get("fusion"),
+    }  # fmt: skip

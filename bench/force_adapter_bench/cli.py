@@ -6,6 +6,7 @@
     force-adapter-bench stages demo                   # what a run would do now
     force-adapter-bench router <checkpoint> --task insert_plug   # FVLMoE's routing over the task
     force-adapter-bench compare <cell.json> <baseline cell.json>  # two cells of any plans (paired if same seeds)
+    force-adapter-bench video demo shipped_none shipped_fvlmoe   # two runs on one scene, side by side
 
 Run it again after an interruption: finished stages are skipped, a training continues from its
 last checkpoint.
@@ -32,6 +33,7 @@ from .pooling import pool_runs
 from .processes import ProcessRunner, StageFailed, Terminated, subprocess_env, terminations_interrupt
 from .report import load_cells, write_report
 from .stages import stage_graph
+from .work import check_pretrained
 
 
 def parser() -> argparse.ArgumentParser:
@@ -67,6 +69,15 @@ def parser() -> argparse.ArgumentParser:
             sub.add_argument("--adopt", action="store_true",
                              help="run in --output/--results folders that hold files no run of the bench made "
                                   "(it still deletes only folders of stages it began)")  # fmt: skip
+    video = commands.add_parser("video", help="a side-by-side video of trained runs on one scene of the plan's "
+                                "seeds, with the force each one felt")  # fmt: skip
+    video.add_argument("plan", help="the plan whose runs are shown (its trained or shipped checkpoints)")
+    video.add_argument("runs", nargs="+", help="the runs, left to right")
+    video.add_argument("--output", type=Path, help="the plan's run folder (default: outputs/bench/<plan>)")
+    video.add_argument("--results", type=Path, help="where videos/ is written (default: <output>/results)")
+    video.add_argument("--task", help="the task (default: the plan's first)")
+    video.add_argument("--episode", type=int, default=0, help="which of the plan's evaluation scenes (default 0)")
+    video.add_argument("--device", default="cpu")
     router = commands.add_parser("router", help="FVLMoE's top-1 routing over a task's progress (CSV, PNG)")
     router.add_argument("checkpoint", type=Path, help="a trained fvlmoe pi0_force checkpoint (pretrained_model)")
     router.add_argument("--task", required=True, choices=sorted(TASKS))
@@ -91,6 +102,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_router(args)
     if args.command == "compare":
         return run_compare(args)
+    if args.command == "video":
+        return run_video(args)
     try:
         plan = load_plan(args.plan)
         output = args.output or Path("outputs") / "bench" / plan.name
@@ -118,6 +131,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             claim_folders(layout, plan, adopt=True)
             if args.command == "run":
                 stages = stage_graph(plan, layout, args.device)
+                check_pretrained(plan, layout)
                 with terminations_interrupt():
                     executor(args, layout, lock).run(stages, plan, layout)
             report = write_report(plan, layout.results, layout.output / "stages")
@@ -141,6 +155,43 @@ def executor(args: argparse.Namespace, layout: Layout, lock: int) -> Executor:
     except ImportError as error:
         raise ValueError(f"--executor ray needs Ray ({error}): pip install 'force-adapter-bench[ray]'") from None
     return RayExecutor(address=args.address, cpus=None if args.address else args.jobs, device=args.device)
+
+
+def run_video(args: argparse.Namespace) -> int:
+    from .commands import evaluated_checkpoint
+    from .conditions import NOMINAL
+    from .layout import folder_name
+    from .rollouts import loaded
+    from .video import side_by_side
+
+    try:
+        plan = load_plan(args.plan)
+        output = args.output or Path("outputs") / "bench" / plan.name
+        layout = Layout(output=output.resolve(), results=(args.results or output / "results").resolve())
+        task = args.task or plan.tasks[0]
+        if task not in plan.tasks:
+            raise ValueError(f"--task {task!r} is not one of the plan's tasks {list(plan.tasks)}")
+        if not 0 <= args.episode < plan.eval.episodes:
+            raise ValueError(
+                f"--episode must be in 0..{plan.eval.episodes - 1} (the plan's scenes), got {args.episode}"
+            )
+        seed = plan.eval.seeds[args.episode]
+        rollouts = {}
+        for run in args.runs:
+            plan.policy_of(run)  # a run of the plan, or a KeyError naming them
+            checkpoint = evaluated_checkpoint(plan, layout, task, run, NOMINAL)
+            if not (checkpoint / "model.safetensors").is_file():
+                raise ValueError(f"run {run!r} has no trained checkpoint at {checkpoint}: run the plan first")
+            with loaded(checkpoint, task, args.device, plan.wrist_camera) as roller:
+                rollouts[run] = roller.run(seed, keep=True)
+        name = "__".join(map(folder_name, (task, *args.runs, f"seed{seed}")))
+        path = side_by_side(rollouts, layout.results / "videos" / f"{name}.mp4")
+    except (OSError, ValueError, KeyError) as error:
+        print(f"force-adapter-bench: error: {error}", file=sys.stderr)
+        return 2
+    outcomes = ", ".join(f"{run} {'succeeded' if r.success else 'failed'}" for run, r in rollouts.items())
+    print(f"scene {seed} of {task}: {outcomes}\nvideo: {path}")
+    return 0
 
 
 def run_router(args: argparse.Namespace) -> int:
@@ -199,18 +250,33 @@ def _read_cell(path: Path) -> dict:
 
 
 def print_summary(plan: Plan, layout: Layout, report: Path) -> None:
-    """The nominal success of each compared policy, its training seeds pooled as in the report."""
-    cells = load_cells(layout.results)
+    """The nominal success of each compared policy (its training seeds pooled as in the report), with its force
+    zeroed where measured, the scripted experts on the same scenes, and the primary comparisons' tests."""
+    from .comparisons import comparisons
+    from .conditions import FORCE_ZERO, NOMINAL
+    from .report import load_references
+
+    cells, references = load_cells(layout.results), load_references(layout.results)
     pooled = pool_runs(plan, cells)
-    width = max(len(f) for f in plan.fusions)
+    rows = [(name, [pooled.get((task, name, NOMINAL)) for task in plan.tasks]) for name in plan.fusions]
+    rows += [(f"{name} (force zeroed)", found) for name in plan.fusions
+             if any(found := [pooled.get((task, name, FORCE_ZERO)) for task in plan.tasks])]  # fmt: skip
+    rows += [(f"scripted {expert}", found) for expert in ("expert", "blind_expert")
+             if any(found := [references.get((task, expert, NOMINAL)) for task in plan.tasks])]  # fmt: skip
+    width = max(len(name) for name, _ in rows)
     runs = f", {plan.train.seeds} training seeds pooled" if plan.train.seeds > 1 else ""
-    print(f"\nsuccess rate, {plan.eval.episodes} episodes a run{runs} [Wilson 95% interval]")
+    seeds = plan.eval.seeds
+    print(f"\nsuccess rate, {plan.eval.episodes} episodes a run ({plan.eval.split} seeds {seeds[0]}-{seeds[-1]})"
+          f"{runs} [Wilson 95% interval]")  # fmt: skip
     print(" " * (width + 2) + "".join(f"{t:>22}" for t in plan.tasks))
-    for fusion in plan.fusions:
-        found = [pooled.get((task, fusion, "nominal")) for task in plan.tasks]
-        print(f"{fusion:<{width + 2}}" + "".join(f"{_counted(cell):>22}" for cell in found))
+    for name, found in rows:
+        print(f"{name:<{width + 2}}" + "".join(f"{_counted(cell):>22}" for cell in found))
     if runs:
         print("(- : a policy with a training seed still to evaluate; the report gives each seed)")
+    for c in (c for c in comparisons(plan, pooled, references) if c.primary):
+        test = f"McNemar p = {c.p_value:.2g}" if c.discordant else f"Fisher p = {c.p_value:.2g}"
+        print(f"{c.policy} - {c.baseline} on {c.task}: {100 * c.difference:+.0f} points "
+              f"[{100 * c.interval[0]:+.0f}, {100 * c.interval[1]:+.0f}], {test} (Holm {c.adjusted_p:.2g})")  # fmt: skip
     print(f"\nreport: {report}")
     if (layout.results / "success_rate.png").is_file():
         print(f"plot:   {layout.results / 'success_rate.png'}")

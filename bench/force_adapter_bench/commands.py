@@ -133,8 +133,11 @@ def resume_argv(plan: Plan, layout: Layout, task: str, run: str, checkpoint: Pat
 
 
 def evaluated_checkpoint(plan: Plan, layout: Layout, task: str, run: str, condition: Condition | str) -> Path:
-    """The checkpoint a cell evaluates: the training's last, or an earlier step's for a learning curve."""
-    step = Condition(condition).step
+    """The checkpoint a cell evaluates: the training's last, or an earlier step's for a learning curve, or the
+    folder of a checkpoint trained already."""
+    step, pretrained = Condition(condition).step, plan.pretrained(run)
+    if pretrained is not None:
+        return pretrained.resolve()
     return layout.checkpoint(task, run) if step is None else layout.checkpoint_at(task, run, step, plan.train.steps)
 
 

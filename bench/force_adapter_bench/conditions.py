@@ -43,8 +43,12 @@ def _always(plan: Plan, task: str, run: str) -> list[str]:
     return [""]
 
 
-def _sensitivity(plan: Plan, task: str, run: str) -> list[str]:
+def _zeroed(plan: Plan, task: str, run: str) -> list[str]:
     return [""] if plan.eval.sensitivity and plan.reads_force(run) else []
+
+
+def _replayed(plan: Plan, task: str, run: str) -> list[str]:
+    return _zeroed(plan, task, run) if plan.eval.replayed_force else []
 
 
 def _variants(plan: Plan, task: str, run: str) -> list[str]:
@@ -99,13 +103,14 @@ def _action_steps(plan: Plan, task: str, run: str) -> list[str]:
 
 
 def _curve(plan: Plan, task: str, run: str) -> list[str]:
-    return [str(step) for step in plan.eval.curve]
+    # a checkpoint trained elsewhere comes without its earlier ones
+    return [str(step) for step in plan.eval.curve] if plan.pretrained(run) is None else []
 
 
 CONDITION_KINDS: dict[str, ConditionKind] = {  # in the order a run's conditions are evaluated
     "nominal": ConditionKind(_always, "nominal"),
-    "force_zero": ConditionKind(_sensitivity, "sensitivity", env=_zeroed_force),
-    "force_replay": ConditionKind(_sensitivity, "sensitivity", env=_replayed_force, needs_recording=True),
+    "force_zero": ConditionKind(_zeroed, "sensitivity", env=_zeroed_force),
+    "force_replay": ConditionKind(_replayed, "sensitivity", env=_replayed_force, needs_recording=True),
     "variant": ConditionKind(_variants, "generalization", env=_scene_variant, takes_arg=True,
                              label=lambda name, arg: arg),
     "noisy_sensor": ConditionKind(_noisy_sensor, "generalization", env=_noisier_sensor),

@@ -1,5 +1,6 @@
-"""Learning curves (``eval.curve``): the success of each run's earlier checkpoints against training steps
-and wall time, as a table of the report and ``learning_curve.png``."""
+"""Learning curves: the success of each run's earlier checkpoints (``eval.curve``) against training steps
+and wall time (a table and ``learning_curve.png``), and each run's training loss (a table and
+``training_loss.png``)."""
 
 from __future__ import annotations
 
@@ -63,3 +64,44 @@ def plot(data: ReportData, folder: Path) -> Plots:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return [("learning curves", path)]
+
+
+def losses(cells: Cells) -> dict[tuple[str, str], list[tuple[int, float]]]:
+    """(task, run) -> the training loss at each logged step, from the run's nominal cell (cells written
+    before trainings kept their loss carry none)."""
+    return {(task, run): [tuple(point) for point in cell["train_losses"]]
+            for (task, run, condition), cell in sorted(cells.items())
+            if condition == NOMINAL and cell.get("train_losses")}  # fmt: skip
+
+
+def render_losses(data: ReportData) -> list[str]:
+    """The report's table of training loss: first, middle and last logged step of each run."""
+    found = losses(data.runs)
+    if not found:
+        return []
+    lines = ["## Training loss (lerobot-train's log)", "", "| task | run | loss at logged steps |", "|---|---|---|"]
+    for (task, run), curve in found.items():
+        shown = dict.fromkeys([curve[0], curve[len(curve) // 2], curve[-1]])
+        lines.append(f"| `{task}` | {run} | " + ", ".join(f"{loss:.3f} at step {step}" for step, loss in shown) + " |")
+    return [*lines, ""]
+
+
+def plot_losses(data: ReportData, folder: Path) -> Plots:
+    """training_loss.png: each run's training loss against its steps, on a log scale."""
+    found = losses(data.runs)
+    if not found:
+        return []
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    for (task, run), curve in found.items():
+        label = run if len(data.plan.tasks) == 1 else f"{task}/{run}"
+        ax.plot([step for step, _ in curve], [loss for _, loss in curve], label=label)
+    ax.set_xlabel("training step")
+    ax.set_ylabel("training loss")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = folder / "training_loss.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [("training loss", path)]

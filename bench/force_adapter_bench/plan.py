@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 from lerobot_env_forcesim.env import MAX_IMAGE_SIZE
@@ -67,6 +68,10 @@ def _no_bench_fields(where: str, table: dict[str, Any]) -> None:
     for key in BENCH_FIELDS:
         if key in table:
             raise ValueError(f"plan: {where} must not set {key!r}; the benchmark sets it")
+
+
+def _is_sha256(text: str) -> bool:
+    return len(text) == 64 and all(c in "0123456789abcdef" for c in text)
 
 
 def _overlap(first: range, second: range) -> bool:
@@ -142,6 +147,7 @@ class EvalPlan:
     seed: int = 100_000  # evaluation episode i uses seed + i
     validation_seed: int = 50_000  # validation episode i uses validation_seed + i; must end before seed
     sensitivity: bool = True  # force zeroed / replaced by another episode's, for policies that read it
+    replayed_force: bool = True  # with sensitivity: also another recorded episode's force (False: zeroed only)
     generalization: bool = False  # every non-default variant of each task
     noisy_sensor: dict[str, float] = field(default_factory=dict)  # --env.sensor.<name>=<value>; empty: skipped
     curve: list[int] = field(default_factory=list)  # earlier checkpoints' steps also evaluated: a learning curve
@@ -218,6 +224,10 @@ class Variant:
     # a DAgger round: the compared policy whose settings this one takes and whose trained runs' episodes,
     # labelled by the expert, join the recording it trains on
     dagger_of: str = ""
+    # a policy trained already: its LeRobot ``pretrained_model`` folder (relative to the working directory, as
+    # LeRobot's ``--policy.path``), evaluated and not trained, and its ``model.safetensors``' SHA-256
+    checkpoint: str = ""
+    sha256: str = ""
 
 
 GPU_KINDS = ("train", "eval", "dagger")  # the stages that run a policy: on a GPU where --device is one
@@ -297,6 +307,7 @@ class Plan:
                     f"{self.train.save_freq}, below train.steps = {self.train.steps}), got {step!r}"
                 )
         self._check_dagger()
+        self._check_pretrained()
         later = {run for policy in self.fusions for run in self.runs_of(policy)[1:]}
         if later & set(self.fusions):
             raise ValueError(
@@ -387,6 +398,29 @@ class Plan:
                     f"{seeds.start}..{seeds.stop - 1}; move dagger.seed"
                 )
 
+    def _check_pretrained(self) -> None:
+        """A variant trained already names its folder and digest, and nothing a training would use."""
+        for name, variant in self.variants.items():
+            if not (variant.checkpoint or variant.sha256):
+                continue
+            if not variant.checkpoint or not _is_sha256(variant.sha256):
+                raise ValueError(f"plan: [variants.{name}] must give both checkpoint (a folder) and sha256 (its "
+                                 f"model.safetensors' SHA-256: 64 hex digits), got {variant.checkpoint!r} and "
+                                 f"{variant.sha256!r}")  # fmt: skip
+            if variant.force_adapter or variant.policy or variant.dagger_of:
+                raise ValueError(f"plan: [variants.{name}] is a trained checkpoint, which holds its settings; it "
+                                 "must not set force_adapter, policy or dagger_of")  # fmt: skip
+            rounds = [other for other, v in self.variants.items() if v.dagger_of == name]
+            if rounds:
+                raise ValueError(f"plan: [variants.{rounds[0]}] is a DAgger round of {name!r}, a trained checkpoint; "
+                                 "a round trains its base again, so its base must be trained by the plan")  # fmt: skip
+
+    def pretrained(self, name: str) -> Path | None:
+        """The checkpoint folder of a compared policy (or run) trained already; None for one the plan trains."""
+        policy = self.policy_of(name)
+        variant = self.variants.get(policy)
+        return Path(variant.checkpoint) if variant is not None and variant.checkpoint else None
+
     def resources_of(self, kind: str, device: str) -> Resources:
         """What a stage of ``kind`` asks a cluster for: the plan's ``[resources.<kind>]``, else one CPU (and one
         GPU for a stage that runs a policy, where ``device`` is a GPU)."""
@@ -400,7 +434,10 @@ class Plan:
         return self.tasks + tuple(task for task in self.vocabulary if task not in self.tasks)
 
     def runs_of(self, policy: str) -> tuple[str, ...]:
-        """A compared policy's runs, one per training seed: the policy's name, then ``<policy>_seed<seed>``."""
+        """A compared policy's runs, one per training seed: the policy's name, then ``<policy>_seed<seed>``
+        (one run, its own, for a checkpoint trained already)."""
+        if policy in self.variants and self.variants[policy].checkpoint:
+            return (policy,)
         later = range(self.train.seed + 1, self.train.seed + self.train.seeds)
         return (policy, *(f"{policy}{SEED_SUFFIX}{seed}" for seed in later))
 

@@ -122,7 +122,8 @@ def _variant(name: str, data: Any) -> Variant:
     except ConfigError as error:
         raise ValueError(f"plan: [variants.{name}]: {error}") from None
     policy = _typed(f"variants.{name}.policy", data.get("policy", {}), dict)
-    return Variant(fusion=data["fusion"], force_adapter=options, policy=policy)
+    trained = {key: _typed(f"variants.{name}.{key}", data[key], str) for key in ("checkpoint", "sha256") if key in data}
+    return Variant(fusion=data["fusion"], force_adapter=options, policy=policy, **trained)
 
 
 def _with_dagger_bases(variants: dict[str, Variant]) -> dict[str, Variant]:

@@ -84,7 +84,8 @@ def stage_walls(stages: Path, cells: dict, earlier: dict[str, float]) -> dict[st
     trainings: dict[str, dict[str | float, float]] = {}
     evals = {}
     for (task, fusion, condition), cell in sorted(cells.items()):
-        trainings.setdefault(str(StageId("train", task, fusion)), {})[training_of(cell)] = cell["train_wall_s"]
+        if "train_wall_s" in cell:  # not for a checkpoint trained elsewhere
+            trainings.setdefault(str(StageId("train", task, fusion)), {})[training_of(cell)] = cell["train_wall_s"]
         if "wall_s" in cell.get("dagger", {}):
             walls[str(StageId("dagger", task, cell["dagger"]["labelled_run"]))] = cell["dagger"]["wall_s"]
         evals[str(StageId("eval", task, fusion, condition))] = cell["eval_wall_s"]
@@ -125,6 +126,7 @@ SECTIONS = (
     Section(lambda d: tables.generalization(d.plan, d.cells)),
     Section(lambda d: robustness.render(d.plan, d.cells), plots=robustness.plot),
     Section(lambda d: curves.render(d.plan, d.cells), plots=curves.plot),
+    Section(curves.render_losses, plots=curves.plot_losses),
     Section(lambda d: tables.action_steps(d.plan, d.cells)),
     Section(lambda d: setup(d.plan, d.runs, d.walls, d.machine)),
 )

@@ -22,6 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from force_adapter.fusions import FUSIONS
+
+from .rollouts import loaded
+
 
 @dataclass(frozen=True)
 class Routing:
@@ -104,41 +108,16 @@ def collect(
 ) -> list[Episode]:
     """Roll the policy out ``episodes`` times on ``task`` (seeds ``seed, seed + 1, ...``), as ``lerobot-eval``,
     with the wrist camera it was trained with (``wrist_camera``, the plan's)."""
-    import torch
-    from lerobot.configs import PreTrainedConfig
-    from lerobot.envs.factory import make_env, make_env_pre_post_processors
-    from lerobot.policies.factory import make_policy, make_pre_post_processors
-    from lerobot.scripts.lerobot_eval import rollout
-    from lerobot.utils.import_utils import register_third_party_plugins
-    from lerobot_env_forcesim.lerobot_config import ForceSimEnvConfig
-
-    register_third_party_plugins()  # the policy types of plugins (pi0_force), as LeRobot's own commands do
-    policy_cfg = PreTrainedConfig.from_pretrained(checkpoint)
-    policy_cfg.pretrained_path, policy_cfg.device = str(checkpoint), device
-    adapter = getattr(policy_cfg, "force_adapter", None)
-    if adapter is None or not adapter.fusion_spec.has_fvlmoe:
-        raise ValueError(f"{checkpoint} is not an fvlmoe policy (fusion: {getattr(adapter, 'fusion', None)}); "
+    adapter = json.loads((checkpoint / "config.json").read_text()).get("force_adapter", {})
+    if not FUSIONS.get(adapter.get("fusion"), FUSIONS["none"]).has_fvlmoe:
+        raise ValueError(f"{checkpoint} is not an fvlmoe policy (fusion: {adapter.get('fusion')}); "
                          "only FVLMoE has a router")  # fmt: skip
-    image_size = next(f.shape[-1] for f in policy_cfg.input_features.values() if len(f.shape) == 3)
-    env_cfg = ForceSimEnvConfig(task=task, image_size=image_size, wrist_camera=wrist_camera)
-    env = make_env(env_cfg, n_envs=1)[task][0]  # keyed by task
-    policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg).eval()
-    pre, post = make_pre_post_processors(policy_cfg=policy_cfg, pretrained_path=str(checkpoint),
-                                         preprocessor_overrides={"device_processor": {"device": device}})  # fmt: skip
-    env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
     results = []
-    try:
+    with loaded(checkpoint, task, device, wrist_camera) as roller:
         for k in range(episodes):
             recorder = _RoutingRecorder()
-            with torch.no_grad():
-                data = rollout(env, policy, env_pre, env_post, pre, post, seeds=[seed + k],
-                               predicted_latents_callback=recorder)  # fmt: skip
-            done = data["done"][0]
-            length = int(done.int().argmax()) + 1 if bool(done.any()) else len(done)
-            success = bool(data["success"][0][:length].any())
-            results.append(Episode(seed + k, length, success, recorder.routings))
-    finally:
-        env.close()
+            episode = roller.run(seed + k, on_action=recorder)
+            results.append(Episode(episode.seed, episode.length, episode.success, recorder.routings))
     return results
 
 

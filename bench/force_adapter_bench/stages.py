@@ -10,6 +10,7 @@
                                      DAgger seeds with the expert labelling every step, the labels as a
                                      dataset, merged after the training dataset
     train/<task>/<run>               lerobot-train, or lerobot-train --resume=true from its last checkpoint
+                                     (none for a run trained already: a plan's ``checkpoint`` variant)
     eval/<task>/<run>/<condition>    lerobot-eval, then the cell's result file
     reference/<task>/<expert>        forcesim-expert on the cells' seeds, then the reference's result file
 
@@ -136,11 +137,15 @@ def training_source(plan: Plan, task: str) -> StageId:
 def _task_trainings(plan: Plan, layout: Layout, device: str, task: str) -> list[Node]:
     """A task's DAgger rounds, force windows, trainings and evaluations, in the order the executor prefers."""
     source, tokenizer, nodes, windowed = training_source(plan, task), StageId("tokenizer"), [], set()
-    # DAgger runs last: each needs its base run's checkpoint
-    order = lambda r: (plan.dagger_base(r) is not None, layout.cell_result(task, r, NOMINAL).is_file())
+    # checkpoints trained already first (their cells need nothing); DAgger rounds last (each needs its base run)
+    order = lambda r: (plan.pretrained(r) is None, plan.dagger_base(r) is not None,
+                       layout.cell_result(task, r, NOMINAL).is_file())  # fmt: skip
     for run in sorted(plan.runs, key=order):
         needs = (source, tokenizer)
         base, policy = plan.dagger_base(run), plan.policy_of(run)
+        if plan.pretrained(run) is not None:  # trained already: evaluated only
+            nodes += _evaluations(plan, layout, device, task, run, ())
+            continue
         if base is not None:
             dagger = StageId("dagger", task, base)
             nodes.append((dagger, (StageId("train", task, base), source), (
@@ -156,10 +161,20 @@ def _task_trainings(plan: Plan, layout: Layout, device: str, task: str) -> list[
             needs += (windows,)
         train = StageId("train", task, run)
         nodes.append((train, needs, (commands.train_argv(plan, layout, task, run, device),)))
-        for condition in plan.conditions(task, run):
-            replay = (StageId("record", task),) if condition.spec.needs_recording else ()
-            argv = commands.eval_argv(plan, layout, task, run, condition, device)
-            nodes.append((StageId("eval", task, run, condition), (train, *replay), (argv,)))
+        nodes += _evaluations(plan, layout, device, task, run, (train,))
+    return nodes
+
+
+def _evaluations(
+    plan: Plan, layout: Layout, device: str, task: str, run: str, trained: tuple[StageId, ...]
+) -> list[Node]:
+    """A run's evaluations, each needing its training (none for a checkpoint trained already) and, to replay
+    recorded force, the recording."""
+    nodes: list[Node] = []
+    for condition in plan.conditions(task, run):
+        replay = (StageId("record", task),) if condition.spec.needs_recording else ()
+        argv = commands.eval_argv(plan, layout, task, run, condition, device)
+        nodes.append((StageId("eval", task, run, condition), (*trained, *replay), (argv,)))
     return nodes
 
 

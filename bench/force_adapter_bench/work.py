@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from . import commands
+from . import commands, training_log
 from .cells import summarize_eval, summarize_metrics
-from .checkpoints import file_sha256, intact_checkpoint, parameter_count, trained_steps
+from .checkpoints import file_sha256, intact_checkpoint, parameter_count, pretrained_record, trained_steps
 from .conditions import NOMINAL
 from .layout import Layout
 from .machine import describe, stack_versions
@@ -196,7 +196,8 @@ def _train(context: StageContext, stage: Stage) -> None:
         raise StageFailed(f"{stage.id} ended at step {step}, not {plan.train.steps}; see {layout.log(stage.id)}")
     _mark(layout, stage.id, wall_s=spent + time.perf_counter() - start, steps=step,
           parameters=parameter_count(checkpoint), checkpoint_sha256=file_sha256(checkpoint / "model.safetensors"),
-          versions=stack_versions(), machine=describe(threads=1))  # fmt: skip
+          versions=stack_versions(), machine=describe(threads=1),
+          losses=training_log.losses(layout.log(stage.id), plan.train.log_freq))  # fmt: skip
     partial.unlink()
 
 
@@ -215,6 +216,7 @@ def _evaluate(context: StageContext, stage: Stage) -> None:
     plan, layout = context.plan, context.layout
     task, run, condition = stage.id.task, stage.id.run, stage.id.cell
     folder = layout.eval_dir(task, run, condition)
+    training_record(plan, layout, task, run)  # a checkpoint trained elsewhere is checked before it is evaluated
     if folder.exists():  # an interrupted evaluation: its metrics file may hold a part of the episodes
         remove_stage_folder(folder, layout, stage.id)
     begin_stage(layout, stage.id)
@@ -222,19 +224,22 @@ def _evaluate(context: StageContext, stage: Stage) -> None:
     start = time.perf_counter()
     _run_commands(context, stage)
     summary = summarize_eval(folder / "lerobot" / "eval_info.json", folder / "metrics.jsonl", plan.eval.seeds)
-    train = json.loads(layout.stage_record(StageId("train", task, run)).read_text())
+    train = training_record(plan, layout, task, run)  # after the evaluation too: the weights it read
     checkpoint = commands.evaluated_checkpoint(plan, layout, task, run, condition)
     earlier = condition.step is not None  # a learning curve's checkpoint, not the training's last
     result = {
         "task": task, "fusion": run, "condition": str(condition), "policy": plan.policy_of(run),
-        "train_seed": plan.train_seed_of(run), "split": plan.eval.split, **summary,
-        "train_step": trained_steps(checkpoint), "parameters": train["parameters"],
+        "train_seed": train.get("seed", plan.train_seed_of(run)), "split": plan.eval.split, **summary,
+        "train_step": train["steps"] if "pretrained" in train else trained_steps(checkpoint),
+        "parameters": train["parameters"],
         "checkpoint_sha256": file_sha256(checkpoint / "model.safetensors") if earlier else train.get("checkpoint_sha256"),
         "training_sha256": train.get("checkpoint_sha256"),  # which training: its last checkpoint's digest
-        "train_wall_s": train["wall_s"], "eval_wall_s": time.perf_counter() - start,
+        **({"train_wall_s": train["wall_s"]} if "wall_s" in train else {"pretrained": train["pretrained"]}),
+        "eval_wall_s": time.perf_counter() - start,
         "versions": stack_versions(), "train_versions": train.get("versions"),
         "machine": describe(threads=1), "train_machine": train.get("machine"),
         "video": _keep_video(folder, layout, stage.id),
+        **({"train_losses": train["losses"]} if train.get("losses") and condition == NOMINAL else {}),
     }  # fmt: skip
     base = plan.dagger_base(run)
     if base is not None:  # the round its training data came from, kept where a fresh machine keeps it
@@ -242,6 +247,31 @@ def _evaluate(context: StageContext, stage: Stage) -> None:
         result["dagger"] = {"labelled_run": base, "seeds": [plan.dagger.seeds[0], plan.dagger.seeds[-1]],
                             **(json.loads(round_.read_text()) if round_.is_file() else {})}  # fmt: skip
     _write_whole(layout.cell_result(task, run, condition), result)
+
+
+def training_record(plan: Plan, layout: Layout, task: str, run: str) -> dict[str, Any]:
+    """What a run's cells say of its training: the training stage's marker, or for a checkpoint trained already
+    its folder (``pretrained``) with what its files say, once its digest, type and fusion are the plan's."""
+    folder = plan.pretrained(run)
+    if folder is None:
+        return json.loads(layout.stage_record(StageId("train", task, run)).read_text())
+    try:
+        record = pretrained_record(folder, plan.variants[run].sha256)
+    except ValueError as error:
+        raise StageFailed(f"{run}: {error}") from None
+    for key, planned in (("type", plan.policy_type), ("fusion", plan.fusion_of(run))):
+        if record[key] != planned:
+            raise StageFailed(
+                f"{run}: checkpoint {folder} is a {key} {record[key]!r} policy, the plan says {planned!r}"
+            )
+    return {**record, "pretrained": str(folder)}
+
+
+def check_pretrained(plan: Plan, layout: Layout) -> None:
+    """Every checkpoint trained already is the one the plan names: checked before any stage starts."""
+    for run in plan.runs:
+        if plan.pretrained(run) is not None:
+            training_record(plan, layout, plan.tasks[0], run)
 
 
 def _reference(context: StageContext, stage: Stage) -> None:

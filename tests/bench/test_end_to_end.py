@@ -1,7 +1,9 @@
 """A tiny plan through the real CLIs: record, tokenizer, lerobot-train, lerobot-eval, report; then resume."""
 
+import contextlib
 import csv
 import hashlib
+import io
 import json
 import shutil
 import signal
@@ -27,6 +29,18 @@ def bench(*args, cwd):
                           timeout=900, check=False)  # fmt: skip
     assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
     return done.stdout
+
+
+def bench_here(*args, cwd, code: int = 0) -> str:
+    """``force-adapter-bench`` in this process, from ``cwd``: the same code as the console script (whose
+    start-up the fixture's run goes through) without a second interpreter's start-up; its stdout and stderr."""
+    from force_adapter_bench.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.chdir(cwd), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        returned = main(list(args))
+    assert returned == code, (out.getvalue() + err.getvalue())[-3000:]
+    return out.getvalue() + err.getvalue()
 
 
 def stages(plan: Path, output: Path, capsys) -> str:
@@ -81,7 +95,7 @@ def test_training_seeds_validation_seeds_and_a_decoded_recording_through_the_rea
     plan = plan.replace("[eval]\n", "[eval]\nsplit = 'validation'\nvalidation_seed = 70000\ncurve = [2]\n")
     (folder / "tiny_seeds.toml").write_text(plan)
     copy_finished(folder / "out", folder / "seeds", RECORDED)  # finished stages, not run again
-    bench("run", "tiny_seeds.toml", "--output", "seeds", cwd=folder)
+    bench_here("run", "tiny_seeds.toml", "--output", "seeds", cwd=folder)
     assert not (folder / "seeds" / "logs" / "record__press_pump.log").exists()
     cells, video = folder / "seeds" / "results" / "cells", folder / "out" / "results" / "cells"
     first, second = (
@@ -124,7 +138,7 @@ def test_a_dagger_round_through_the_real_clis(tiny_run):
     done = (*RECORDED, "train/press_pump/none", "stages/train__press_pump__none.json",
             "results/cells/press_pump__none__nominal.json", "results/references")  # `none` trained and evaluated  # fmt: skip
     copy_finished(folder / "out", folder / "dagger", done)
-    bench("run", "tiny_dagger.toml", "--output", "dagger", cwd=folder)
+    bench_here("run", "tiny_dagger.toml", "--output", "dagger", cwd=folder)
     assert sorted(p.name for p in (folder / "dagger" / "logs").iterdir()) == [
         "dagger__press_pump__none.log", "decode__press_pump.log", "eval__press_pump__none_dagger__nominal.log",
         "train__press_pump__none_dagger.log"]  # fmt: skip
@@ -254,3 +268,80 @@ def test_a_terminated_run_stops_its_stages_subprocesses(tmp_path):
     assert run.returncode == 128 + signal.SIGTERM and "interrupted (SIGTERM); run the same command again" in err
     assert running_commands_naming(tmp_path) == []
     assert not (tmp_path / "out" / "stages" / "record__press_pump.json").exists()  # nothing marked finished
+
+
+def test_checkpoints_trained_already_are_evaluated_then_shown_side_by_side_and_a_changed_one_is_refused(
+    tiny_run, capsys, monkeypatch
+):
+    """The demo's first part on the tiny run's checkpoints: a plan of two checkpoint variants, evaluated
+    only (no recording, tokenizer or training), its summary with the paired test and the expert rows."""
+    from force_adapter_bench.cli import main
+
+    folder = tiny_run[0]
+    digests = {}
+    for run in ("none", "fvlmoe"):
+        trained = folder / "out" / "train" / "press_pump" / run / "checkpoints" / "last" / "pretrained_model"
+        shutil.copytree(trained, folder / "policies" / run)
+        digests[run] = hashlib.sha256((trained / "model.safetensors").read_bytes()).hexdigest()
+    variants = "".join(f'[variants.shipped_{run}]\nfusion = "{run}"\ncheckpoint = "policies/{run}"\n'
+                       f'sha256 = "{digests[run]}"\n' for run in digests)  # fmt: skip
+    plan = TINY.replace('name = "tiny"', 'name = "tiny_shipped"\nprimary = [["shipped_fvlmoe", "shipped_none"]]')
+    plan = plan.replace('["none", "fvlmoe"]', '["shipped_none", "shipped_fvlmoe"]').replace(
+        "[record]", variants + "[record]"
+    )
+    plan = plan.replace("[eval]\n", "[eval]\nreplayed_force = false\n")
+    (folder / "shipped.toml").write_text(plan)
+    out = bench_here("run", "shipped.toml", "--output", "shipped", cwd=folder)
+    assert sorted(p.name for p in (folder / "shipped" / "stages").glob("*.json")) == []  # no stage but cells ran
+    assert not (folder / "shipped" / "data").exists() and not (folder / "shipped" / "train").exists()
+    cells = folder / "shipped" / "results" / "cells"
+    cell = json.loads((cells / "press_pump__shipped_fvlmoe__nominal.json").read_text())
+    assert cell["checkpoint_sha256"] == cell["training_sha256"] == digests["fvlmoe"] and cell["train_step"] == 4
+    assert cell["pretrained"] == "policies/fvlmoe" and "train_wall_s" not in cell and cell["train_seed"] == 1000
+    assert sorted(p.name for p in cells.glob("*.json")) == [
+        "press_pump__shipped_fvlmoe__force_zero.json", "press_pump__shipped_fvlmoe__nominal.json",
+        "press_pump__shipped_none__nominal.json",
+    ]  # fmt: skip
+    assert "shipped_fvlmoe (force zeroed)" in out and "scripted expert" in out and "scripted blind_expert" in out
+    assert "shipped_fvlmoe - shipped_none on press_pump:" in out and "(Holm " in out
+
+    capsys.readouterr()
+    monkeypatch.chdir(folder)  # the plan's checkpoint folders are the working directory's
+    args = [
+        "video",
+        str(folder / "shipped.toml"),
+        "shipped_none",
+        "shipped_fvlmoe",
+        "--output",
+        str(folder / "shipped"),
+    ]
+    assert main(args) == 0
+    video = folder / "shipped" / "results" / "videos" / "press_pump__shipped_none__shipped_fvlmoe__seed100000.mp4"
+    assert f"video: {video}" in capsys.readouterr().out
+    import imageio.v3 as iio
+
+    frames = iio.imread(video, plugin="pyav")
+    assert frames.ndim == 4 and frames.shape[0] >= 2 and frames.shape[-1] == 3
+    assert main([*args, "--episode", "2"]) == 2 and "--episode must be in 0..1" in capsys.readouterr().err
+
+    weights = folder / "policies" / "fvlmoe" / "model.safetensors"
+    weights.write_bytes(weights.read_bytes()[:-1] + b" ")  # a changed file: refused before any stage runs
+    (cells / "press_pump__shipped_fvlmoe__force_zero.json").unlink()
+    refused = bench_here("run", "shipped.toml", "--output", "shipped", cwd=folder, code=2)
+    assert (
+        f"{weights.relative_to(folder)} has SHA-256 " in refused and f"not the {digests['fvlmoe']} the plan" in refused
+    )
+    assert not (cells / "press_pump__shipped_fvlmoe__force_zero.json").exists()
+
+
+def test_a_trained_runs_nominal_cell_keeps_its_training_loss_and_the_report_plots_it(tiny_run):
+    results = tiny_run[0] / "out" / "results"
+    cell = json.loads((results / "cells" / "press_pump__fvlmoe__nominal.json").read_text())
+    assert [step for step, _ in cell["train_losses"]] == [1, 2, 3, 4] and all(
+        loss > 0 for _, loss in cell["train_losses"]
+    )
+    zero = json.loads((results / "cells" / "press_pump__fvlmoe__force_zero.json").read_text())
+    assert "train_losses" not in zero  # once a run
+    report = (results / "report.md").read_text()
+    assert "## Training loss" in report and "![training loss](training_loss.png)" in report
+    assert (results / "training_loss.png").stat().st_size > 0

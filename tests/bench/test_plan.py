@@ -15,7 +15,7 @@ MINIMAL = 'name = "t"\ntasks = ["press_pump"]\nfusions = ["none", "fvlmoe"]\n'
 
 def test_the_shipped_plans_load_and_keep_evaluation_seeds_apart_from_recorded_ones():
     demo, paper = load_plan("demo"), load_plan("paper")
-    assert demo.tasks == ("press_pump",) and demo.fusions == ("none", "fvlmoe")
+    assert demo.tasks == ("press_pump",) and demo.fusions == ("shipped_none", "shipped_fvlmoe", "none", "fvlmoe")
     assert set(paper.tasks) == {"insert_plug", "press_pump", "wipe_board"}
     assert set(paper.fusions) == {"none", "state_concat", "fvlmoe"}
     assert paper.record.episodes >= 50 and paper.eval.episodes >= 50

@@ -5,6 +5,7 @@ killed outright mid-training; the rerun resumes it, and the cells are the local 
 times and the machine aside).
 """
 
+import contextlib
 import json
 import os
 import shutil
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import pytest
 from force_adapter_bench.checkpoints import intact_checkpoint
+from force_adapter_bench.cli import main
 from tiny_plan import RECORDED, TINY, copy_finished
 
 BIN = Path(sys.executable).parent
@@ -100,7 +102,8 @@ def _process_naming(text: str) -> int:
 def test_a_plan_on_a_ray_cluster_survives_a_killed_worker_and_gives_the_local_runs_cells(tmp_path, cluster):
     address, env = cluster
     (tmp_path / "tiny.toml").write_text(PLAN)
-    bench("run", "tiny.toml", "--output", "local", cwd=tmp_path)
+    with contextlib.chdir(tmp_path):  # the local run in this process: one interpreter's start-up less
+        assert main(["run", "tiny.toml", "--output", "local"]) == 0
     # the recording, tokenizer and reference rows are the local run's: the cluster trains and evaluates
     copy_finished(tmp_path / "local", tmp_path / "ray", (*RECORDED, "results/references"))
     run = subprocess.Popen([str(BIN / "force-adapter-bench"), "run", "tiny.toml", "--output", "ray", "--executor",
@@ -121,7 +124,7 @@ def test_a_plan_on_a_ray_cluster_survives_a_killed_worker_and_gives_the_local_ru
     assert started < killed
 
 
-def test_an_unreachable_cluster_or_an_address_without_ray_is_refused_at_once(tmp_path, cluster):
+def test_an_unreachable_cluster_or_an_address_without_ray_is_refused_at_once(tmp_path, cluster, capsys):
     address, _ = cluster
     (tmp_path / "tiny.toml").write_text(PLAN)
     start = time.monotonic()
@@ -129,8 +132,8 @@ def test_an_unreachable_cluster_or_an_address_without_ray_is_refused_at_once(tmp
                  check=False)  # fmt: skip
     assert done.returncode == 2 and "no Ray cluster answers at --address 127.0.0.1:" in done.stderr
     assert time.monotonic() - start < 60
-    done = bench("run", "tiny.toml", "--address", address, cwd=tmp_path, check=False)
-    assert done.returncode == 2 and "--address names a Ray cluster: use it with --executor ray" in done.stderr
+    assert main(["run", str(tmp_path / "tiny.toml"), "--address", address]) == 2  # refused before any start-up
+    assert "--address names a Ray cluster: use it with --executor ray" in capsys.readouterr().err
 
 
 def test_a_node_that_does_not_see_the_folders_is_refused_before_any_stage_runs(tmp_path, cluster):
