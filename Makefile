@@ -27,6 +27,8 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/force-adapter-bench run demo
 	$(BIN)/force-adapter-bench video demo shipped_none shipped_fvlmoe
+	@echo "shipped_*: the policies in policies/, 6,000 steps on 400 episodes; none and fvlmoe: trained here for 800 steps"
+	@echo "on 40 episodes, a few minutes that show the pipeline work end to end, not what the adapter reaches (README: The demo)"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/cost.py

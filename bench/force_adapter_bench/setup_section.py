@@ -55,6 +55,7 @@ def setup(plan: Plan, cells: dict, walls: dict[str, float], machine: dict[str, A
         if variant.policy and name in plan.fusions and not variant.dagger_of:
             lines.append(f"- {name}'s own policy fields: " + ", ".join(f"`{k}={v}`" for k, v in variant.policy.items()))
     lines += _dagger_rounds(plan, cells)
+    lines += _trained_elsewhere(plan, cells)
     kinds: dict[str, float] = {}
     for name, wall in walls.items():
         kind = StageId.parse(name).kind
@@ -90,6 +91,18 @@ def _dagger_rounds(plan: Plan, cells: dict) -> list[str]:
             f"{plan.dagger.episodes} episodes of {base}'s own run of the same seed (seeds {plan.dagger.seeds[0]}-"
             f"{plan.dagger.seeds[-1]}), every step labelled with the force-guided expert's action (DAgger){outcome}"
         )
+    return lines
+
+
+def _trained_elsewhere(plan: Plan, cells: dict) -> list[str]:
+    """A line per checkpoint variant: where it is, its digest, steps and seed (the plan's training is not its)."""
+    lines = []
+    for name in plan.fusions:
+        cell = next((c for (_, f, _), c in sorted(cells.items()) if f == name and "pretrained" in c), None)
+        if plan.pretrained(name) is not None and cell is not None:
+            lines.append(f"- {name}: trained already, `{cell['pretrained']}` (`model.safetensors` "
+                         f"{cell['checkpoint_sha256'][:12]}..., {cell['train_step']} steps, seed {cell['train_seed']}): "
+                         "evaluated, not trained; the plan's recording and training are not its")  # fmt: skip
     return lines
 
 

@@ -24,6 +24,9 @@ def policy_name(plan: Plan, fusion: str) -> str:
     base = BASE_NAMES.get(plan.policy_type, plan.policy_type)
     if fusion in FUSIONS:
         return FUSIONS[fusion].label.format(base=base)
+    checkpoint = plan.pretrained(fusion)
+    if checkpoint is not None:  # trained elsewhere: its fusion's name and where it is
+        return f"{FUSIONS[plan.fusion_of(fusion)].label.format(base=base)}, trained: `{checkpoint}`"
     return VARIANT_NAMES.get(fusion, fusion)
 
 
