@@ -9,7 +9,7 @@ from pathlib import Path
 from .cells import Cells, rate
 from .conditions import NOMINAL, Condition
 from .plan import Plan
-from .sections import Plots, ReportData, pyplot
+from .sections import Plots, ReportData, pyplot, saved
 
 
 def points(plan: Plan, cells: Cells, task: str, policy: str) -> list[tuple[int, float, dict]]:
@@ -59,11 +59,7 @@ def plot(data: ReportData, folder: Path) -> Plots:
         ax.set_ylabel(f"{plan.eval.split} success (%)")
         ax.set_ylim(0, 100)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = folder / "learning_curve.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [("learning curves", path)]
+    return [("learning curves", saved(fig, folder / "learning_curve.png"))]
 
 
 def losses(cells: Cells) -> dict[tuple[str, str], list[tuple[int, float]]]:
@@ -100,8 +96,4 @@ def plot_losses(data: ReportData, folder: Path) -> Plots:
     ax.set_ylabel("training loss")
     ax.set_yscale("log")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = folder / "training_loss.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [("training loss", path)]
+    return [("training loss", saved(fig, folder / "training_loss.png"))]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .conditions import Condition
-from .sections import Plots, ReportData, pyplot
+from .sections import Plots, ReportData, pyplot, saved
 
 
 def plot(data: ReportData, folder: Path) -> Plots:
@@ -41,9 +41,5 @@ def plot(data: ReportData, folder: Path) -> Plots:
         ax.set_xticks(range(len(groups)), labels, fontsize=7, rotation=30 if len(groups) > 6 else 0)
         ax.set_ylabel(ylabel)
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = folder / name
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append((alt, path))
+        paths.append((alt, saved(fig, folder / name)))
     return paths

@@ -14,7 +14,7 @@ from .cells import Cells
 from .comparisons import compare
 from .conditions import NOMINAL, Condition
 from .plan import Plan
-from .sections import Plots, ReportData, pyplot
+from .sections import Plots, ReportData, pyplot, saved
 
 
 def reference_policy(plan: Plan) -> str | None:
@@ -87,9 +87,5 @@ def plot(data: ReportData, folder: Path) -> Plots:
             ax.set_ylim(0, 100)
         axes[0][0].set_ylabel(f"success on `{task}` (%)")
         axes[0][0].legend(fontsize=7)
-        fig.tight_layout()
-        path = folder / f"robustness_{task}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append((f"robustness {task}", path))
+        paths.append((f"robustness {task}", saved(fig, folder / f"robustness_{task}.png")))
     return paths

@@ -45,3 +45,11 @@ def pyplot() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def saved(figure: Any, path: Path) -> Path:
+    """Lay ``figure`` out, write it to ``path`` (the reports' resolution) and close it."""
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    pyplot().close(figure)
+    return path

@@ -128,9 +128,9 @@ def test_an_unreachable_cluster_or_an_address_without_ray_is_refused_at_once(tmp
     address, _ = cluster
     (tmp_path / "tiny.toml").write_text(PLAN)
     start = time.monotonic()
-    done = bench("run", "tiny.toml", "--executor", "ray", "--address", f"127.0.0.1:{free_port()}", cwd=tmp_path,
-                 check=False)  # fmt: skip
-    assert done.returncode == 2 and "no Ray cluster answers at --address 127.0.0.1:" in done.stderr
+    unreachable = ["run", str(tmp_path / "tiny.toml"), "--executor", "ray", "--address", f"127.0.0.1:{free_port()}"]
+    assert main([*unreachable, "--output", str(tmp_path / "out")]) == 2  # in this process: it never reaches Ray
+    assert "no Ray cluster answers at --address 127.0.0.1:" in capsys.readouterr().err
     assert time.monotonic() - start < 60
     assert main(["run", str(tmp_path / "tiny.toml"), "--address", address]) == 2  # refused before any start-up
     assert "--address names a Ray cluster: use it with --executor ray" in capsys.readouterr().err
