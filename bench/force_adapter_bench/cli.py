@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -165,7 +164,6 @@ def run_video(args: argparse.Namespace) -> int:
     from .rollouts import loaded
     from .video import side_by_side
 
-    os.environ.setdefault("TQDM_DISABLE", "1")  # LeRobot's rollout bar, a line a step: the outcome is printed
     try:
         plan = load_plan(args.plan)
         output = args.output or Path("outputs") / "bench" / plan.name

@@ -5,6 +5,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -34,13 +36,19 @@ class Roller:
     processors: tuple[Any, Any, Any, Any]  # env pre, env post, policy pre, policy post
 
     def run(self, seed: int, on_action: Callable[[Any], None] | None = None, keep: bool = False) -> Rollout:
-        """Roll out the episode of ``seed``; ``on_action(policy)`` after every action; ``keep``: its frames and force."""
+        """Roll out the episode of ``seed``; ``on_action(policy)`` after every action; ``keep``: its frames and force.
+
+        The random generators are seeded with ``seed`` first, so that an episode's flow-matching noise, and
+        with it its outcome, is the same at every call (it is not the noise ``lerobot-eval`` drew for that
+        scene in its batch: a cell's episode of the same scene may end otherwise)."""
         import torch
         from lerobot.scripts.lerobot_eval import rollout
+        from lerobot.utils.random_utils import set_seed
 
+        set_seed(seed)
         frames: list[np.ndarray] = []
         render = (lambda env: frames.append(np.asarray(env.call("render"))[0])) if keep else None
-        with torch.no_grad():
+        with torch.no_grad(), contextlib.redirect_stderr(io.StringIO()):  # its progress bar, a line a step
             data = rollout(self.env, self.policy, *self.processors, seeds=[seed], return_observations=keep,
                            render_callback=render, predicted_latents_callback=on_action)  # fmt: skip
         done = data["done"][0]

@@ -317,7 +317,9 @@ def test_checkpoints_trained_already_are_evaluated_then_shown_side_by_side_and_a
     ]
     assert main(args) == 0
     video = folder / "shipped" / "results" / "videos" / "press_pump__shipped_none__shipped_fvlmoe__seed100000.mp4"
-    assert f"video: {video}" in capsys.readouterr().out
+    first = capsys.readouterr().out
+    assert f"video: {video}" in first and "scene 100000 of press_pump: shipped_none " in first
+    assert main(args) == 0 and capsys.readouterr().out == first  # its rollouts are seeded: the same episodes
     import imageio.v3 as iio
 
     frames = iio.imread(video, plugin="pyav")
