@@ -216,7 +216,8 @@ def _evaluate(context: StageContext, stage: Stage) -> None:
     plan, layout = context.plan, context.layout
     task, run, condition = stage.id.task, stage.id.run, stage.id.cell
     folder = layout.eval_dir(task, run, condition)
-    training_record(plan, layout, task, run)  # a checkpoint trained elsewhere is checked before it is evaluated
+    if plan.pretrained(run) is not None:  # a checkpoint trained elsewhere is checked before it is evaluated
+        training_record(plan, layout, task, run)
     if folder.exists():  # an interrupted evaluation: its metrics file may hold a part of the episodes
         remove_stage_folder(folder, layout, stage.id)
     begin_stage(layout, stage.id)

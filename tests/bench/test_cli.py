@@ -90,7 +90,7 @@ def test_the_summary_pools_every_training_seed_and_a_report_writes_only_its_resu
     monkeypatch.chdir(tmp_path)
     assert main(["report", str(plan), "--results", str(results)]) == 0
     out = capsys.readouterr().out
-    assert "4 episodes a run, 3 training seeds pooled" in out
+    assert "4 episodes a run (evaluation seeds 100000-100003), 3 training seeds pooled" in out
     lines = [line.split(None, 1) for line in out.splitlines() if line.startswith(("none", "fvlmoe"))]
     rows = {name: rest.strip() for name, rest in lines}
     assert rows == {"none": "3/12 25% [9-53]", "fvlmoe": "-"}  # fvlmoe's third seed is not evaluated yet

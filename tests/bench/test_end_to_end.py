@@ -291,6 +291,7 @@ def test_checkpoints_trained_already_are_evaluated_then_shown_side_by_side_and_a
     )
     plan = plan.replace("[eval]\n", "[eval]\nreplayed_force = false\n")
     (folder / "shipped.toml").write_text(plan)
+    copy_finished(folder / "out", folder / "shipped", ("results/references",))  # the same seeds: the same rows
     out = bench_here("run", "shipped.toml", "--output", "shipped", cwd=folder)
     assert sorted(p.name for p in (folder / "shipped" / "stages").glob("*.json")) == []  # no stage but cells ran
     assert not (folder / "shipped" / "data").exists() and not (folder / "shipped" / "train").exists()
