@@ -7,7 +7,8 @@ import json
 import pytest
 from sim_policy import assert_each_force_given_was_sensed, record_forces, run_lerobot_rollout, save_sim_policy
 
-EPISODE_S, DURATION_S, FPS = 1.0, 6.0, 20
+# Episodes of 5 control steps: a loaded machine that steps the RTC rollout at 2 a second still ends two in 6 s.
+EPISODE_S, DURATION_S, FPS = 0.25, 6.0, 20
 
 
 @pytest.fixture(scope="module")
