@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 from lerobot_robot_ft import ConfigError, RTDEEmulator, SensorError, URRTDEConfig
+from lerobot_robot_ft.sensor import StaleReading
 from lerobot_robot_ft.ur_rtde import rotation_matrix
 
 WRENCH = (1.5, -2.25, -10.0, 0.125, -0.5, 0.03)
@@ -57,9 +58,16 @@ def test_a_dropped_connection_is_opened_again_and_read():
         deadline = time.monotonic() + 3
         while sensor.reconnects == 0 and time.monotonic() < deadline:
             time.sleep(0.01)
-        time.sleep(0.05)
+        # the first reading of the new connection: on a loaded machine it may come later than the 50 ms timeout
+        while True:
+            try:
+                reading = sensor.read()
+                break
+            except StaleReading:
+                assert time.monotonic() < deadline + 3, "no fresh reading within 3 s of the reconnect"
+                time.sleep(0.01)
         assert sensor.reconnects == 1 and device.connections == 2
-        np.testing.assert_allclose(sensor.read().wrench, WRENCH, atol=1e-9)  # the default pose: tool axes = base axes
+        np.testing.assert_allclose(reading.wrench, WRENCH, atol=1e-9)  # the default pose: tool axes = base axes
         sensor.disconnect()
 
 
