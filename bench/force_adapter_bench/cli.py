@@ -106,8 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_video(args)
     try:
         plan = load_plan(args.plan)
-        output = args.output or Path("outputs") / "bench" / plan.name
-        layout = Layout(output=output.resolve(), results=(args.results or output / "results").resolve())
+        layout = _layout(args, plan)
         if args.command == "report" and not any((layout.results / "cells").glob("*.json")):
             raise ValueError(f"no finished cells in {layout.results / 'cells'}: run the plan first, or give "
                              "--results the folder that holds its cells")  # fmt: skip
@@ -157,6 +156,12 @@ def executor(args: argparse.Namespace, layout: Layout, lock: int) -> Executor:
     return RayExecutor(address=args.address, cpus=None if args.address else args.jobs, device=args.device)
 
 
+def _layout(args: argparse.Namespace, plan: Plan) -> Layout:
+    """The folders ``--output`` and ``--results`` name (default: ``outputs/bench/<plan>`` and its ``results``)."""
+    output = args.output or Path("outputs") / "bench" / plan.name
+    return Layout(output=output.resolve(), results=(args.results or output / "results").resolve())
+
+
 def run_video(args: argparse.Namespace) -> int:
     from .commands import evaluated_checkpoint
     from .conditions import NOMINAL
@@ -166,8 +171,7 @@ def run_video(args: argparse.Namespace) -> int:
 
     try:
         plan = load_plan(args.plan)
-        output = args.output or Path("outputs") / "bench" / plan.name
-        layout = Layout(output=output.resolve(), results=(args.results or output / "results").resolve())
+        layout = _layout(args, plan)
         task = args.task or plan.tasks[0]
         if task not in plan.tasks:
             raise ValueError(f"--task {task!r} is not one of the plan's tasks {list(plan.tasks)}")
@@ -252,6 +256,7 @@ def _read_cell(path: Path) -> dict:
 def print_summary(plan: Plan, layout: Layout, report: Path) -> None:
     """The nominal success of each compared policy (its training seeds pooled as in the report), with its force
     zeroed where measured, the scripted experts on the same scenes, and the primary comparisons' tests."""
+    from .commands import REFERENCES
     from .comparisons import comparisons
     from .conditions import FORCE_ZERO, NOMINAL
     from .report import load_references
@@ -261,7 +266,7 @@ def print_summary(plan: Plan, layout: Layout, report: Path) -> None:
     rows = [(name, [pooled.get((task, name, NOMINAL)) for task in plan.tasks]) for name in plan.fusions]
     rows += [(f"{name} (force zeroed)", found) for name in plan.fusions
              if any(found := [pooled.get((task, name, FORCE_ZERO)) for task in plan.tasks])]  # fmt: skip
-    rows += [(f"scripted {expert}", found) for expert in ("expert", "blind_expert")
+    rows += [(f"scripted {expert}", found) for expert in REFERENCES
              if any(found := [references.get((task, expert, NOMINAL)) for task in plan.tasks])]  # fmt: skip
     width = max(len(name) for name, _ in rows)
     runs = f", {plan.train.seeds} training seeds pooled" if plan.train.seeds > 1 else ""
